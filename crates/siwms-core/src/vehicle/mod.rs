@@ -190,6 +190,38 @@ pub struct Signals {
     pub e_slip: f64,
 }
 
+/// Forces and torques added to the nominal equations (27a–q), N and N·m. Each enters where
+/// its name says: `f_sus` adds to F_sus (27f, + on the body, − on the stator), `f_bv` and
+/// `f_bl` to the bearing forces (27e, 27l, − on the rotor, + on the stator), `rotor_z`,
+/// `rotor_x` and `rotor_torque` act on the rotor alone (e.g. a rotating mass imbalance).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ExtraForces {
+    /// Added suspension force, N (compression positive, like F_sus).
+    pub f_sus: f64,
+    /// Added vertical bearing force, N (like F_bv).
+    pub f_bv: f64,
+    /// Added longitudinal bearing force, N (like F_bl).
+    pub f_bl: f64,
+    /// External vertical force on the rotor, N (upward positive).
+    pub rotor_z: f64,
+    /// External longitudinal force on the rotor, N (forward positive).
+    pub rotor_x: f64,
+    /// External torque on the rotor, N·m (positive with ω).
+    pub rotor_torque: f64,
+}
+
+impl ExtraForces {
+    /// No extra force: the nominal model.
+    pub const ZERO: Self = Self {
+        f_sus: 0.0,
+        f_bv: 0.0,
+        f_bl: 0.0,
+        rotor_z: 0.0,
+        rotor_x: 0.0,
+        rotor_torque: 0.0,
+    };
+}
+
 /// The powered in-wheel motor as the plant uses it.
 #[derive(Debug, Clone, Copy)]
 pub struct Motor {
@@ -288,9 +320,26 @@ impl<'r> Plant<'r> {
     pub fn evaluate_with(
         &self,
         phase: Phase,
+        t: f64,
+        y: &[f64; N],
+        u: &[f64; N_PHASES],
+        dy: &mut [f64; N],
+    ) -> Signals {
+        self.evaluate_extra(phase, t, y, u, &ExtraForces::ZERO, dy)
+    }
+
+    /// [`Plant::evaluate_with`] with additional forces `extra` that the nominal equations do
+    /// not have (model extensions of the diagnosis, truth effects of the case generator). The
+    /// caller computes them from the same state `y`; with [`ExtraForces::ZERO`] this is the
+    /// nominal model bit for bit.
+    #[inline]
+    pub fn evaluate_extra(
+        &self,
+        phase: Phase,
         _t: f64,
         y: &[f64; N],
         u: &[f64; N_PHASES],
+        extra: &ExtraForces,
         dy: &mut [f64; N],
     ) -> Signals {
         use idx::*;
@@ -340,10 +389,10 @@ impl<'r> Plant<'r> {
         );
 
         // Suspension, bearing, hub, drag, sidewall torque.
-        let f_bv = v.k_bear * (z_mr - z_ms) + v.c_bear * (vz_mr - vz_ms);
-        let f_sus = v.k_sus * (z_ms - z_s) + v.c_sus * (vz_ms - vz_s);
+        let f_bv = v.k_bear * (z_mr - z_ms) + v.c_bear * (vz_mr - vz_ms) + extra.f_bv;
+        let f_sus = v.k_sus * (z_ms - z_s) + v.c_sus * (vz_ms - vz_s) + extra.f_sus;
         let f_tl = p.k_trd * (x_t - x_mr) + p.c_trd * (vx_t - vx_mr) - f_tx;
-        let f_bl = v.k_bear * (x_mr - x_ms) + v.c_bear * (vx_mr - vx_ms);
+        let f_bl = v.k_bear * (x_mr - x_ms) + v.c_bear * (vx_mr - vx_ms) + extra.f_bl;
         let f_usl = v.k_ux * (x_ms - x_s) + v.c_ux * (vx_ms - vx_s);
         let f_air = v.k_air * vx_s * vx_s.abs();
         let t_t = p.k_trt * (th_t - th_mr) + p.c_trt * (w_t - w_mr);
@@ -426,15 +475,15 @@ impl<'r> Plant<'r> {
         dy[..VEL].copy_from_slice(&y[VEL..2 * VEL]);
         let g = v.g;
         dy[Z_T + VEL] = (f_cz - f_tz) / v.m_t - g;
-        dy[Z_MR + VEL] = (f_tz - f_bv + f_uz) / v.m_mr - g;
+        dy[Z_MR + VEL] = (f_tz - f_bv + f_uz + extra.rotor_z) / v.m_mr - g;
         dy[Z_MS + VEL] = (f_bv - f_uz - f_sus) / v.m_ms - g;
         dy[Z_S + VEL] = f_sus / v.m_s - g;
         dy[X_T + VEL] = (f_cx - f_roll - f_tl) / v.m_t;
-        dy[X_MR + VEL] = (f_tl - f_bl + f_ux) / v.m_mr;
+        dy[X_MR + VEL] = (f_tl - f_bl + f_ux + extra.rotor_x) / v.m_mr;
         dy[X_MS + VEL] = (f_bl - f_ux - f_usl) / v.m_ms;
         dy[X_S + VEL] = (f_usl - f_air) / v.m_s;
         dy[TH_T + VEL] = (-t_t - r_e * f_cx) / p.i_t;
-        dy[TH_MR + VEL] = (t_t + t_b + t_iwm + t_drive) / v.i_mr;
+        dy[TH_MR + VEL] = (t_t + t_b + t_iwm + t_drive + extra.rotor_torque) / v.i_mr;
 
         Signals {
             q_cp,
