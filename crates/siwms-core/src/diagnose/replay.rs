@@ -78,6 +78,8 @@ pub struct ReplayOptions {
     /// For the replay floor: perturb every reset by the fit of a fresh white-noise
     /// realisation of rms (σ_v, σ_ω) with this seed (None: exact resets).
     pub reset_jitter: Option<(f64, f64, u64)>,
+    /// Restart the contact slip λ_d at the kinematic slip of the reset state at every window.
+    pub reset_slip: bool,
 }
 
 impl Default for ReplayOptions {
@@ -88,6 +90,7 @@ impl Default for ReplayOptions {
             t_pre: 0.5,
             brake_on_nm: 5.0,
             reset_jitter: None,
+            reset_slip: true,
         }
     }
 }
@@ -417,6 +420,22 @@ pub fn replay(
         let dw = local_fit(&t[lo..hi], &w_m[lo..hi], t0) + jw - y[idx::TH_MR + idx::VEL];
         y[idx::TH_T + idx::VEL] += dw;
         y[idx::TH_MR + idx::VEL] += dw;
+        // The contact slip λ_d follows the kinematic slip within a relaxation time σ_c/v of a
+        // few ms: restart it there, so that a wheel that locked in the previous window does
+        // not carry its lock into the next one.
+        if opts.reset_slip {
+            let mut dy = [0.0; N];
+            let s = plant.evaluate(inputs.phase(t0, &mut hint.clone()), t0, &y, &mut dy);
+            let v_t = y[idx::X_T + idx::VEL];
+            let rw = s.r_e * y[idx::TH_T + idx::VEL];
+            let floor = crate::tire::SLIP_SPEED_FLOOR;
+            y[idx::LAMBDA_D] = match plant.options.slip_filter {
+                crate::params::SlipFilter::ForwardSpeedNormalised => {
+                    (v_t - rw) / v_t.abs().max(floor)
+                }
+                crate::params::SlipFilter::PaperLiteral => (rw - v_t) / rw.abs().max(floor),
+            };
+        }
         // ∫v_vehicle dt is the body's travel: align the body position (the wheel may sit
         // centimetres behind it under braking, on the hub compliance).
         let dx = x_s0 + s_m[i0] - y[idx::X_S];
