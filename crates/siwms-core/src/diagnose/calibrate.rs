@@ -33,6 +33,16 @@ pub fn calibrate(_f: &ResidualFn<'_>, _n_params: usize, _opts: &CalOptions) -> R
     })
 }
 
+/// Without the `calibrate` feature (argmin) there is no calibration.
+#[cfg(not(feature = "calibrate"))]
+pub fn calibrate_spec(
+    _f: &ResidualFn<'_>,
+    _specs: &[CalSpec],
+    _opts: &CalOptions,
+) -> Result<CalResult> {
+    calibrate(_f, 0, _opts)
+}
+
 /// Calibration settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalOptions {
@@ -57,9 +67,42 @@ impl Default for CalOptions {
     }
 }
 
+/// One unknown of a general calibration: θ = centre + bound·tanh(φ/bound), prior
+/// θ ~ N(centre, prior_sigma²), search started at `start`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CalSpec {
+    /// Centre of the bounds and of the prior.
+    pub center: f64,
+    /// Half-width of the bounds.
+    pub bound: f64,
+    /// Prior standard deviation.
+    pub prior_sigma: f64,
+    /// Starting value (inside the bounds).
+    pub start: f64,
+}
+
+impl CalSpec {
+    /// A log-factor of the default calibration: centre 0, `opts.bound`, `opts.prior_sigma`.
+    pub fn log_factor(opts: &CalOptions) -> Self {
+        Self {
+            center: 0.0,
+            bound: opts.bound,
+            prior_sigma: opts.prior_sigma,
+            start: 0.0,
+        }
+    }
+}
+
 /// Result of the calibration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalResult {
+    /// Estimated unknowns θ (log-factors for the default calibration).
+    pub theta: Vec<f64>,
+    /// Data residuals at the optimum.
+    pub residual: Vec<f64>,
+    /// Jacobian of the data residuals with respect to θ at the optimum (rows: data).
+    #[cfg(feature = "calibrate")]
+    pub jacobian: DMatrix<f64>,
     /// Estimated factors p/p_nominal.
     pub factors: Vec<f64>,
     /// 1σ of ln factor (≈ relative 1σ of the factor).
@@ -87,6 +130,7 @@ type ResidualFn<'a> = dyn Fn(&[f64]) -> Result<Vec<f64>> + Sync + 'a;
 struct Problem<'a> {
     f: &'a ResidualFn<'a>,
     opts: CalOptions,
+    specs: Vec<CalSpec>,
     n_data: Mutex<usize>,
     evals: Mutex<usize>,
     cache: Mutex<Option<JacCache>>,
@@ -95,8 +139,10 @@ struct Problem<'a> {
 #[cfg(feature = "calibrate")]
 impl Problem<'_> {
     fn theta(&self, phi: &[f64]) -> Vec<f64> {
-        let b = self.opts.bound;
-        phi.iter().map(|p| b * (p / b).tanh()).collect()
+        phi.iter()
+            .zip(&self.specs)
+            .map(|(p, s)| s.center + s.bound * (p / s.bound).tanh())
+            .collect()
     }
 
     /// Data residuals and prior residuals at φ.
@@ -105,7 +151,11 @@ impl Problem<'_> {
         let mut r = (self.f)(&th)?;
         *self.n_data.lock().expect("lock") = r.len();
         *self.evals.lock().expect("lock") += 1;
-        r.extend(th.iter().map(|t| t / self.opts.prior_sigma));
+        r.extend(
+            th.iter()
+                .zip(&self.specs)
+                .map(|(t, s)| (t - s.center) / s.prior_sigma),
+        );
         Ok(r)
     }
 
@@ -176,14 +226,32 @@ impl Hessian for Wrap<'_, '_> {
 #[cfg(feature = "calibrate")]
 /// Calibrates `n_params` log-factors: `f(θ)` returns the whitened data residuals.
 pub fn calibrate(f: &ResidualFn<'_>, n_params: usize, opts: &CalOptions) -> Result<CalResult> {
+    calibrate_spec(f, &vec![CalSpec::log_factor(opts); n_params], opts)
+}
+
+#[cfg(feature = "calibrate")]
+/// Calibrates general bounded unknowns (`specs`): `f(θ)` returns the whitened data residuals.
+pub fn calibrate_spec(
+    f: &ResidualFn<'_>,
+    specs: &[CalSpec],
+    opts: &CalOptions,
+) -> Result<CalResult> {
+    let n_params = specs.len();
     let prob = Problem {
         f,
         opts: *opts,
+        specs: specs.to_vec(),
         n_data: Mutex::new(0),
         evals: Mutex::new(0),
         cache: Mutex::new(None),
     };
-    let p0 = vec![0.0; n_params];
+    let p0: Vec<f64> = specs
+        .iter()
+        .map(|s| {
+            let u = ((s.start - s.center) / s.bound).clamp(-0.98, 0.98);
+            s.bound * u.atanh()
+        })
+        .collect();
     let cost_before = Wrap(&prob).cost(&p0).map_err(|e| Error::InvalidInput {
         name: "calibration".into(),
         message: e.to_string(),
@@ -206,9 +274,9 @@ pub fn calibrate(f: &ResidualFn<'_>, n_params: usize, opts: &CalOptions) -> Resu
     let theta = prob.theta(&phi);
     // Covariance at the optimum, in θ (Jacobian wrt θ = J_φ / (dθ/dφ)).
     let (r, j_phi) = prob.jac(&phi)?;
-    let b = opts.bound;
     let mut j = j_phi.clone();
     for k in 0..n_params {
+        let b = specs[k].bound;
         let d: f64 = 1.0 - (phi[k] / b).tanh().powi(2);
         for i in 0..j.nrows() {
             j[(i, k)] /= d.max(1e-6);
@@ -220,6 +288,7 @@ pub fn calibrate(f: &ResidualFn<'_>, n_params: usize, opts: &CalOptions) -> Resu
     let s2 = sse / dof;
     let inflation = ess_inflation(&r[..n_data]);
     let jtj = j.transpose() * &j;
+    let jacobian = j.rows(0, n_data).into_owned();
     let cov = jtj
         .try_inverse()
         .unwrap_or_else(|| DMatrix::from_diagonal_element(n_params, n_params, 1e6))
@@ -236,6 +305,9 @@ pub fn calibrate(f: &ResidualFn<'_>, n_params: usize, opts: &CalOptions) -> Resu
     let n_evals = *prob.evals.lock().expect("lock");
     Ok(CalResult {
         factors: theta.iter().map(|t| t.exp()).collect(),
+        theta: theta.clone(),
+        residual: r[..n_data].to_vec(),
+        jacobian,
         sigma_log: sigma,
         correlation,
         cost_before,

@@ -9,6 +9,16 @@
 #![allow(clippy::needless_range_loop)] // parallel per-channel / per-sample arrays
 
 pub mod calibrate;
+pub mod effects;
+#[cfg(feature = "calibrate")]
+pub mod hypothesis;
+#[cfg(not(feature = "calibrate"))]
+/// Without the `calibrate` feature the effect library is not tested.
+pub mod hypothesis {
+    /// Settings of the effect tests (unused without `calibrate`).
+    #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+    pub struct HypOptions {}
+}
 pub mod reader;
 pub mod replay;
 pub mod sensors;
@@ -156,6 +166,10 @@ pub struct DiagnoseOptions {
     pub sig_ratio: f64,
     /// Smallest share of the excess energy a significant cell must carry.
     pub min_share: f64,
+    /// Test the effect library (part 2).
+    pub test_effects: bool,
+    /// Settings of the effect tests.
+    pub effects: hypothesis::HypOptions,
 }
 
 impl Default for DiagnoseOptions {
@@ -171,6 +185,8 @@ impl Default for DiagnoseOptions {
             cal: CalOptions::default(),
             sig_ratio: 16.0,
             min_share: 0.02,
+            test_effects: true,
+            effects: hypothesis::HypOptions::default(),
         }
     }
 }
@@ -230,6 +246,26 @@ pub struct Gap {
     pub per_channel: BTreeMap<String, ChannelGap>,
     /// Paper indexes (rva, rtdl, lafr, snr), means over the ABS runs.
     pub indexes: BTreeMap<String, IndexPair>,
+    /// gap_after only: the shrink of every significant cell of gap_before.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub cells: Vec<CellShrink>,
+}
+
+/// How far one gap-map cell shrinks with the accepted effects (1 − E_after/E_before).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct CellShrink {
+    /// Channel.
+    pub channel: String,
+    /// Band name.
+    pub band: String,
+    /// Band edges, Hz.
+    pub band_hz: [f64; 2],
+    /// Phase.
+    pub phase: String,
+    /// Share before.
+    pub share_before: f64,
+    /// Shrink of the residual energy of the cell.
+    pub shrink: f64,
 }
 
 /// An effect entry (part 2 fills these).
@@ -246,6 +282,15 @@ pub struct EffectEntry {
     /// Accepted (candidates only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub accepted: Option<bool>,
+    /// Forward-selection step at which it was tested (0: alone, 1: with the first accepted).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step: Option<usize>,
+    /// Confounding: effect parameters correlated with nominal ones, and confusable effects.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub confounded_with: Vec<String>,
+    /// The experiment that would discriminate, when confounded.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub discriminate: Option<String>,
 }
 
 /// Calibrated parameter.
@@ -331,8 +376,12 @@ pub struct Report {
     pub localisation: Vec<Localisation>,
     /// Gap of the nominal (calibrated) model.
     pub gap_before: Gap,
-    /// Gap with the accepted effects (= gap_before in part 1).
+    /// Gap with the accepted effects (= gap_before when none).
     pub gap_after: Gap,
+    /// Significant cells left with the accepted effects.
+    pub remaining: Vec<Localisation>,
+    /// Screening score of every applicable effect (fraction of the residual energy removed).
+    pub screening: BTreeMap<String, f64>,
     /// Case name.
     pub case: String,
     /// Bands used.
@@ -374,7 +423,7 @@ pub struct RunSeries {
     pub dt: f64,
     /// Window starts.
     pub window_starts: Vec<f64>,
-    /// Replay floor: perturbed replay (reset jitter, half step) minus the nominal replay,
+    /// Replay floor: refined replay (reset jitter, half step, twice the tyre elements) minus the nominal replay,
     /// through the sensor stage (empty when not computed).
     pub floor: Vec<Vec<f64>>,
 }
@@ -444,9 +493,41 @@ fn noise_floor(case: &Case, ch: &str) -> Option<NoiseFloor> {
     }
 }
 
-struct Analysed {
-    series: RunSeries,
-    summary: RunSummary,
+/// One replayed run: series for the figures and its summary.
+pub(crate) struct Analysed {
+    /// Series.
+    pub series: RunSeries,
+    /// Summary.
+    pub summary: RunSummary,
+}
+
+/// The sensor-stage effects of `effects` applied to the simulated channel `ch` (after the
+/// declared sensor filter).
+pub(crate) fn sensor_effects(
+    effects: &[effects::EffectValue],
+    run_index: usize,
+    ch: &str,
+    t: &[f64],
+    mut s: Vec<f64>,
+) -> Vec<f64> {
+    use effects::EffectId;
+    for e in effects {
+        match e.id {
+            EffectId::AccelLowpass if ch == "az_body" || ch == "ax_body" => {
+                s = effects::lowpass(t, &s, e.get("fc_hz", run_index));
+            }
+            EffectId::WheelSpeedQuantization if ch == "omega_wheel" => {
+                s = effects::tone_ring(
+                    t,
+                    &s,
+                    e.get("teeth", run_index),
+                    e.get("latency_s", run_index).max(0.0),
+                );
+            }
+            _ => {}
+        }
+    }
+    s
 }
 
 /// Replays one run and forms the residuals.
@@ -457,7 +538,21 @@ fn analyse_run(
     opts: &DiagnoseOptions,
     floors: Option<&BTreeMap<String, NoiseFloor>>,
 ) -> Result<Analysed> {
-    let sim = replay::replay(&case.config, run, factors, &opts.replay)?;
+    analyse_run_with(case, run, 0, factors, &[], opts, floors)
+}
+
+/// [`analyse_run`] with the model extended by `effects`; `run_index` is the run's position in
+/// the case (per-run effect parameters).
+pub(crate) fn analyse_run_with(
+    case: &Case,
+    run: &RunData,
+    run_index: usize,
+    factors: &[(CalParam, f64)],
+    effects: &[effects::EffectValue],
+    opts: &DiagnoseOptions,
+    floors: Option<&BTreeMap<String, NoiseFloor>>,
+) -> Result<Analysed> {
+    let sim = replay::replay_with(&case.config, run, run_index, factors, effects, &opts.replay)?;
     let dt_m = median_dt(run.t());
     let floor: Vec<Vec<f64>> = match floors {
         None => vec![],
@@ -467,7 +562,11 @@ fn analyse_run(
             let mut o2 = opts.replay;
             o2.dt = opts.replay.dt / 2.0;
             o2.reset_jitter = Some((sv, sw, 0xF100_u64 ^ run.id.len() as u64));
-            let alt = replay::replay(&case.config, run, factors, &o2)?;
+            // The refined model: half the step and twice the tyre elements (numerical
+            // model-form error is not a gap the diagnosis can name).
+            let mut fine = case.config.clone();
+            fine.tire.n_tr = (fine.tire.n_tr * 2.0).min(400.0);
+            let alt = replay::replay_with(&fine, run, run_index, factors, effects, &o2)?;
             OUTPUTS
                 .iter()
                 .enumerate()
@@ -488,7 +587,13 @@ fn analyse_run(
     let mut resid = Vec::new();
     for (k, ch) in OUTPUTS.iter().enumerate() {
         let m = run.col(ch).map(|x| x.to_vec());
-        let mut s = sensors::apply_filter(&case.sensor(ch), dt, &sim.ch[k]);
+        let mut s = sensor_effects(
+            effects,
+            run_index,
+            ch,
+            &t,
+            sensors::apply_filter(&case.sensor(ch), dt, &sim.ch[k]),
+        );
         let r = m.as_ref().and_then(|m| {
             if stat && VERTICAL.contains(ch) {
                 return None;
@@ -702,50 +807,26 @@ fn run_calibration(
     Ok(Some((res, training.iter().map(|r| r.id.clone()).collect())))
 }
 
-/// Runs the whole part-1 diagnosis of a case.
-pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
-    let mut floors = BTreeMap::new();
-    for ch in OUTPUTS {
-        if let Some(f) = noise_floor(case, ch) {
-            floors.insert(ch.to_string(), f);
-        }
-    }
-    // 1. Nominal calibration.
-    let cal = run_calibration(case, opts, &floors)?;
-    let factors: Vec<(CalParam, f64)> = match &cal {
-        Some((r, _)) => opts
-            .calibrate
-            .iter()
-            .copied()
-            .zip(r.factors.iter().copied())
-            .collect(),
-        None => vec![],
-    };
-    let mut calibration = CalibrationReport::default();
-    if let Some((r, training)) = &cal {
-        for (k, p) in opts.calibrate.iter().enumerate() {
-            let nominal = p.nominal(&case.config);
-            calibration.params.push(CalibratedParam {
-                key: p.key().into(),
-                nominal,
-                estimate: nominal * r.factors[k],
-                sigma: nominal * r.factors[k] * r.sigma_log[k],
-            });
-        }
-        calibration.correlation = r.correlation.clone();
-        calibration.cost_before = r.cost_before;
-        calibration.cost_after = r.cost_after;
-        calibration.n_evals = r.n_evals;
-        calibration.inflation = r.inflation;
-        calibration.training_runs = training.clone();
-    }
-    // 2. Replay with the calibrated model.
-    let analysed = map_runs(&case.runs, |run| {
-        analyse_run(case, run, &factors, opts, Some(&floors))
-    })?;
-    let dt = analysed.first().map_or(1e-3, |a| a.series.dt);
-    let bands = bands(&case.config, dt);
-    // 3. Gap map: residual energy per channel × band × phase against the noise floor.
+/// The gap map and the per-channel fit of a set of analysed runs.
+pub(crate) struct GapOut {
+    /// Every cell, largest share first.
+    pub gap_map: Vec<Localisation>,
+    /// By channel.
+    pub per_channel: BTreeMap<String, ChannelGap>,
+    /// Whiteness by channel.
+    pub whiteness: BTreeMap<String, Whiteness>,
+    /// Mean indexes over the ABS runs.
+    pub indexes: BTreeMap<String, IndexPair>,
+}
+
+/// Gap map: residual energy per channel × band × phase against the noise floor.
+pub(crate) fn gap_of(
+    case: &Case,
+    analysed: &[Analysed],
+    opts: &DiagnoseOptions,
+    floors: &BTreeMap<String, NoiseFloor>,
+    bands: &[Band],
+) -> GapOut {
     let nb = bands.len();
     let np = PHASES.len();
     let nc = OUTPUTS.len();
@@ -760,7 +841,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         let (mut rr, mut mm, mut n) = (0.0, 0.0, 0usize);
         let mut lb = Vec::new();
         let (mut xb, mut xm) = (0.0f64, 0.0f64);
-        for a in &analysed {
+        for a in analysed {
             let (Some(r), Some(m)) = (&a.series.resid[c], &a.series.meas[c]) else {
                 continue;
             };
@@ -880,13 +961,6 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         })
         .collect();
     gap_map.sort_by(|a, b| b.share.total_cmp(&a.share));
-    let localisation: Vec<Localisation> =
-        gap_map.iter().filter(|c| c.significant).cloned().collect();
-    let status = if localisation.is_empty() {
-        "none"
-    } else {
-        "unexplained"
-    };
     // Indexes: mean over the ABS runs.
     let mut indexes_mean: BTreeMap<String, IndexPair> = BTreeMap::new();
     for key in ["rva", "rtdl", "lafr", "snr"] {
@@ -905,10 +979,128 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
             );
         }
     }
+    GapOut {
+        gap_map,
+        per_channel,
+        whiteness,
+        indexes: indexes_mean,
+    }
+}
+
+/// Runs the whole part-1 diagnosis of a case.
+pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
+    let mut floors = BTreeMap::new();
+    for ch in OUTPUTS {
+        if let Some(f) = noise_floor(case, ch) {
+            floors.insert(ch.to_string(), f);
+        }
+    }
+    // 1. Nominal calibration.
+    let cal = run_calibration(case, opts, &floors)?;
+    let factors: Vec<(CalParam, f64)> = match &cal {
+        Some((r, _)) => opts
+            .calibrate
+            .iter()
+            .copied()
+            .zip(r.factors.iter().copied())
+            .collect(),
+        None => vec![],
+    };
+    let mut calibration = CalibrationReport::default();
+    if let Some((r, training)) = &cal {
+        for (k, p) in opts.calibrate.iter().enumerate() {
+            let nominal = p.nominal(&case.config);
+            calibration.params.push(CalibratedParam {
+                key: p.key().into(),
+                nominal,
+                estimate: nominal * r.factors[k],
+                sigma: nominal * r.factors[k] * r.sigma_log[k],
+            });
+        }
+        calibration.correlation = r.correlation.clone();
+        calibration.cost_before = r.cost_before;
+        calibration.cost_after = r.cost_after;
+        calibration.n_evals = r.n_evals;
+        calibration.inflation = r.inflation;
+        calibration.training_runs = training.clone();
+    }
+    // 2. Replay with the calibrated model.
+    let analysed = map_runs(&case.runs, |run| {
+        analyse_run(case, run, &factors, opts, Some(&floors))
+    })?;
+    let dt = analysed.first().map_or(1e-3, |a| a.series.dt);
+    let bands = bands(&case.config, dt);
+    // 3. Gap map: residual energy per channel × band × phase against the noise floor.
+    let GapOut {
+        gap_map,
+        per_channel,
+        whiteness,
+        indexes: indexes_mean,
+    } = gap_of(case, &analysed, opts, &floors, &bands);
+    let localisation: Vec<Localisation> =
+        gap_map.iter().filter(|c| c.significant).cloned().collect();
+    let status = if localisation.is_empty() {
+        "none"
+    } else {
+        "unexplained"
+    };
     let gap_before = Gap {
         per_channel,
         indexes: indexes_mean,
+        cells: vec![],
     };
+    // 4. Part 2: which effect, and how far the gap shrinks with it.
+    let mut status = status.to_string();
+    let mut effects_out = Vec::new();
+    let mut candidates = Vec::new();
+    let mut screening = BTreeMap::new();
+    let mut gap_after = gap_before.clone();
+    let mut remaining = localisation.clone();
+    #[cfg(feature = "calibrate")]
+    if opts.test_effects && !case.runs.is_empty() {
+        let outcome = hypothesis::test_effects(case, opts, &factors, &analysed, &floors)?;
+        screening = outcome.screening;
+        candidates = outcome.candidates;
+        effects_out = outcome.accepted;
+        if let Some(m) = &outcome.model {
+            let after = map_runs(&case.runs, |run| {
+                let k = case
+                    .runs
+                    .iter()
+                    .position(|r| core::ptr::eq(r, run))
+                    .unwrap_or(0);
+                analyse_run_with(case, run, k, &m.factors, &m.effects, opts, Some(&floors))
+            })?;
+            let g = gap_of(case, &after, opts, &floors, &bands);
+            remaining = g.gap_map.iter().filter(|c| c.significant).cloned().collect();
+            let cells = gap_map
+                .iter()
+                .filter(|c| c.significant)
+                .map(|c| {
+                    let a = g.gap_map.iter().find(|x| {
+                        x.channel == c.channel && x.band == c.band && x.phase == c.phase
+                    });
+                    CellShrink {
+                        channel: c.channel.clone(),
+                        band: c.band.clone(),
+                        band_hz: c.band_hz,
+                        phase: c.phase.clone(),
+                        share_before: c.share,
+                        shrink: a.map_or(0.0, |a| 1.0 - a.ratio_to_noise / c.ratio_to_noise.max(1e-300)),
+                    }
+                })
+                .collect();
+            gap_after = Gap {
+                per_channel: g.per_channel,
+                indexes: g.indexes,
+                cells,
+            };
+        }
+        if !effects_out.is_empty() {
+            status = "effect".into();
+        }
+    }
+    let _ = &mut screening;
     let mut replay_info = BTreeMap::new();
     replay_info.insert("window_s".into(), opts.replay.window_s);
     replay_info.insert("dt".into(), opts.replay.dt);
@@ -917,12 +1109,14 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     replay_info.insert("min_share".into(), opts.min_share);
     let report = Report {
         format: "siwms-diagnosis/1".into(),
-        status: status.into(),
-        effects: vec![],
-        candidates: vec![],
+        status,
+        effects: effects_out,
+        candidates,
         localisation,
-        gap_after: gap_before.clone(),
+        gap_after,
         gap_before,
+        remaining,
+        screening,
         case: case.name.clone(),
         bands,
         noise_floor: floors,
@@ -1001,6 +1195,77 @@ pub fn markdown(r: &Report) -> String {
             r.calibration.inflation
         );
     }
+    let _ = writeln!(s, "## Effects (which unmodelled effect, how far the gap shrinks)\n");
+    if r.candidates.is_empty() {
+        let _ = writeln!(
+            s,
+            "No effect of the library was worth a joint fit (screening below threshold).\n"
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "| step | effect | accepted | parameters | held-out shrink (affected ch.) | held-out shrink (all) | ΔBIC | p (Holm) | folds improved |\n|---|---|---|---|---|---|---|---|---|"
+        );
+        for c in &r.candidates {
+            let params: Vec<String> = c
+                .params
+                .iter()
+                .map(|(k, v)| format!("{k} = {v:.4e}"))
+                .collect();
+            let ev = |k: &str| c.evidence.get(k).copied().unwrap_or(f64::NAN);
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {:.3} | {:.3} | {:.1} | {:.4} | {:.0}/{:.0} |",
+                c.step.unwrap_or(0),
+                c.id,
+                if c.accepted == Some(true) { "**yes**" } else { "no" },
+                params.join(", "),
+                c.heldout_shrink,
+                ev("heldout_shrink_all_channels"),
+                ev("delta_bic"),
+                ev("p_holm"),
+                ev("folds_improved"),
+                ev("folds"),
+            );
+        }
+        s.push('\n');
+        for c in r.candidates.iter().filter(|c| !c.confounded_with.is_empty()) {
+            let _ = writeln!(
+                s,
+                "- `{}`: confounded — {}{}",
+                c.id,
+                c.confounded_with.join("; "),
+                c.discriminate
+                    .as_ref()
+                    .map_or(String::new(), |d| format!(". To discriminate: {d}"))
+            );
+        }
+        s.push('\n');
+    }
+    if !r.screening.is_empty() {
+        let mut sc: Vec<(&String, &f64)> = r.screening.iter().collect();
+        sc.sort_by(|a, b| b.1.total_cmp(a.1));
+        let items: Vec<String> = sc.iter().map(|(k, v)| format!("{k} {v:+.4}")).collect();
+        let _ = writeln!(
+            s,
+            "Screening (fraction of the whitened residual energy removed at the best grid strength): {}.\n",
+            items.join(", ")
+        );
+    }
+    if !r.gap_after.cells.is_empty() {
+        let _ = writeln!(
+            s,
+            "Shrink of the significant cells with the accepted effects:\n\n| channel | band | phase | share before | shrink |\n|---|---|---|---|---|"
+        );
+        for c in &r.gap_after.cells {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.3} | {:.3} |",
+                c.channel, c.band, c.phase, c.share_before, c.shrink
+            );
+        }
+        s.push('\n');
+    }
     let _ = writeln!(s, "## Gap map (significant cells, largest share first)\n");
     if r.localisation.is_empty() {
         let _ = writeln!(s, "Nothing significant against the noise floor.\n");
@@ -1018,14 +1283,20 @@ pub fn markdown(r: &Report) -> String {
         }
         s.push('\n');
     }
-    let _ = writeln!(s, "## Fit per channel\n\n| channel | NRMSE | fit % | samples | Ljung–Box p | max ρ(r, T_brake_cmd) |\n|---|---|---|---|---|---|");
+    let _ = writeln!(s, "## Fit per channel\n\n| channel | NRMSE | fit % | fit % with effects | samples | Ljung–Box p | max ρ(r, T_brake_cmd) |\n|---|---|---|---|---|---|---|");
     for (ch, g) in &r.gap_before.per_channel {
         let w = r.whiteness.get(ch);
+        let after = r
+            .gap_after
+            .per_channel
+            .get(ch)
+            .map_or(f64::NAN, |a| a.fit_percent);
         let _ = writeln!(
             s,
-            "| {ch} | {:.4} | {:.1} | {} | {:.2e} | {:.3} |",
+            "| {ch} | {:.4} | {:.1} | {:.1} | {} | {:.2e} | {:.3} |",
             g.nrmse,
             g.fit_percent,
+            after,
             g.n,
             w.map_or(f64::NAN, |w| w.p_value),
             w.map_or(f64::NAN, |w| w.xcorr_brake_cmd)

@@ -15,13 +15,14 @@
 
 use core::ops::ControlFlow;
 
+use super::effects::{self, EffectId, EffectValue, PlantAddons};
 use super::reader::{Manoeuvre, RunData, RunRoad};
 use super::signal::interp;
 use crate::integrate::{self, Method, OdeSystem, StepView};
 use crate::params::{Config, MotorMode, RoadClass};
 use crate::road::RoadProfile;
 use crate::simulate::build_road;
-use crate::vehicle::{idx, Phase, Plant, PlantSystem, N};
+use crate::vehicle::{idx, ExtraForces, Phase, Plant, N};
 use crate::Result;
 
 /// A parameter the calibration may adjust, as a factor on its nominal value.
@@ -123,6 +124,12 @@ struct Inputs<'a> {
 }
 
 impl Inputs<'_> {
+    /// Motor braking torque T_motor at t, N·m.
+    #[inline]
+    fn motor(&self, t: f64, hint: &mut usize) -> f64 {
+        self.t_motor.map_or(0.0, |x| interp(self.t, x, t, hint))
+    }
+
     #[inline]
     fn phase(&self, t: f64, hint: &mut usize) -> Phase {
         let mut h2 = *hint;
@@ -148,14 +155,50 @@ impl Inputs<'_> {
 struct ReplaySys<'p, 'r, 'a> {
     plant: &'p Plant<'r>,
     inputs: &'a Inputs<'a>,
+    addons: PlantAddons,
     hint: usize,
+    hint_m: usize,
+}
+
+impl ReplaySys<'_, '_, '_> {
+    #[inline]
+    fn extra(&mut self, t: f64, y: &[f64; N]) -> ExtraForces {
+        if self.addons.any() {
+            let tm = self.inputs.motor(t, &mut self.hint_m);
+            self.addons.forces(y, tm)
+        } else {
+            ExtraForces::ZERO
+        }
+    }
 }
 
 impl OdeSystem<N> for ReplaySys<'_, '_, '_> {
     #[inline]
     fn rhs(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
         let ph = self.inputs.phase(t, &mut self.hint);
-        self.plant.evaluate(ph, t, y, dy);
+        let ex = self.extra(t, y);
+        self.plant
+            .evaluate_extra(ph, t, y, &[0.0; crate::srm::N_PHASES], &ex, dy);
+    }
+}
+
+/// The pre-roll with the plant-stage effects (no motor current, brakes off).
+struct PreRollSys<'p, 'r> {
+    plant: &'p Plant<'r>,
+    phase: Phase,
+    addons: PlantAddons,
+}
+
+impl OdeSystem<N> for PreRollSys<'_, '_> {
+    #[inline]
+    fn rhs(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+        let ex = if self.addons.any() {
+            self.addons.forces(y, 0.0)
+        } else {
+            ExtraForces::ZERO
+        };
+        self.plant
+            .evaluate_extra(self.phase, t, y, &[0.0; crate::srm::N_PHASES], &ex, dy);
     }
 }
 
@@ -319,8 +362,31 @@ pub fn replay(
     factors: &[(CalParam, f64)],
     opts: &ReplayOptions,
 ) -> Result<SimOutputs> {
+    replay_with(base, run, 0, factors, &[], opts)
+}
+
+/// [`replay`] with the model extended by `effects` (input, road and plant stages; the sensor
+/// stage is applied by the caller). `run_index` selects the per-run effect parameters.
+pub fn replay_with(
+    base: &Config,
+    run: &RunData,
+    run_index: usize,
+    factors: &[(CalParam, f64)],
+    effects: &[EffectValue],
+    opts: &ReplayOptions,
+) -> Result<SimOutputs> {
     let cfg = run_config(base, run, factors, opts.dt);
-    let road = run_road(&cfg, run)?;
+    let mut road = run_road(&cfg, run)?;
+    if let Some(e) = effects.iter().find(|e| e.id == EffectId::RoadEnveloping) {
+        if matches!(run.road, RunRoad::Measured { .. }) {
+            let (x, z): (Vec<f64>, Vec<f64>) = road.nodes().unzip();
+            if x.len() > 2 {
+                let ds = x[1] - x[0];
+                let zf = effects::envelope_road(&z, ds, e.get("length_m", run_index));
+                road = RoadProfile::from_points(&x, &zf, ds)?;
+            }
+        }
+    }
     let mut plant = Plant::new(&cfg, &road)?;
     plant.friction = run.friction;
     if let Some((_, f)) = factors.iter().find(|(p, _)| *p == CalParam::MuScale) {
@@ -329,7 +395,26 @@ pub fn replay(
     let t = run.t();
     let v_m = run.col("v_vehicle").expect("required");
     let w_m = run.col("omega_wheel").expect("required");
-    let t_cmd = run.col("T_brake_cmd").expect("required");
+    let t_cmd_meas = run.col("T_brake_cmd").expect("required");
+    let lagged: Option<Vec<f64>> = effects
+        .iter()
+        .find(|e| e.id == EffectId::BrakeLag)
+        .map(|e| {
+            effects::lag_input(
+                t,
+                t_cmd_meas,
+                e.get("tau_s", run_index),
+                e.get("dead_time_s", run_index).max(0.0),
+            )
+        });
+    let t_cmd: &[f64] = lagged.as_deref().unwrap_or(t_cmd_meas);
+    let addons = PlantAddons::of(
+        effects,
+        run_index,
+        cfg.vehicle.c_sus,
+        cfg.vehicle.k_bear,
+        plant.bearing_sag,
+    );
     let n = t.len();
     // Travelled distance ∫v dt (trapezoid) from t[0].
     let mut s_m = vec![0.0; n];
@@ -341,7 +426,7 @@ pub fn replay(
         t,
         t_cmd,
         t_motor: run.col("T_motor"),
-        t_onset: onset_time(t, t_cmd, opts.brake_on_nm),
+        t_onset: onset_time(t, t_cmd_meas, opts.brake_on_nm),
         // Coast-down: neither drive nor brake.
         t_drive: if run.manoeuvre == Manoeuvre::CoastDown {
             0.0
@@ -356,7 +441,7 @@ pub fn replay(
     let t_pre = opts
         .t_pre
         .min(((0.0 - road.s_min()) / v_m[0].max(0.1) - 0.05).max(0.0));
-    if t_pre > 0.0 && !matches!(run.road, RunRoad::Flat) {
+    if t_pre > 0.0 && (addons.any() || !matches!(run.road, RunRoad::Flat)) {
         let d = v_m[0] * t_pre;
         let dq = road.height(-d) - road.height(0.0);
         for i in idx::X_T..=idx::X_S {
@@ -368,7 +453,11 @@ pub fn replay(
         let pre = Phase::PreRoll {
             t_drive: ic.t_drive,
         };
-        let mut sys = PlantSystem::new(&plant, pre, &y);
+        let mut sys = PreRollSys {
+            plant: &plant,
+            phase: pre,
+            addons,
+        };
         let out = integrate::integrate::<N, _, fn(f64, &[f64; N]) -> f64, _>(
             &method,
             &mut sys,
@@ -445,7 +534,12 @@ pub fn replay(
         let record = |y: &[f64; N], tq: f64, hint: &mut usize, out: &mut SimOutputs| {
             let mut dy = [0.0; N];
             let ph = inputs.phase(tq, hint);
-            let s = plant.evaluate(ph, tq, y, &mut dy);
+            let ex = if addons.any() {
+                addons.forces(y, inputs.motor(tq, &mut hint.clone()))
+            } else {
+                ExtraForces::ZERO
+            };
+            let s = plant.evaluate_extra(ph, tq, y, &[0.0; crate::srm::N_PHASES], &ex, &mut dy);
             let vals = [
                 y[idx::X_S + idx::VEL],
                 y[idx::TH_MR + idx::VEL],
@@ -467,7 +561,9 @@ pub fn replay(
             let mut sys = ReplaySys {
                 plant: &plant,
                 inputs: &inputs,
+                addons,
                 hint: i0,
+                hint_m: i0,
             };
             let mut k = i0 + 1;
             let mut yy = [0.0; N];

@@ -1,0 +1,776 @@
+//! # The effect library: small parametric extensions of the diagnosed model
+//!
+//! Every effect id of `data_format.md` is a model extension with physical bounds, a weakly
+//! informative prior, a documented signature (channels, bands, phases and wheel orders where it
+//! should show, and what it is confused with) and the experiment that tells it from its
+//! confusers. The forms here are deliberately the *simplest* defensible ones (first-order lag,
+//! smoothed Coulomb, linear dead zone, ...): the synthetic reality of [`super::truth`] uses other
+//! forms (second-order lag, LuGre, Hertzian contact, ...), so that a test never fits the very
+//! equations that generated its data.
+//!
+//! An effect acts at one of four stages of the replay ([`Stage`]): on the measured input before
+//! the plant (`brake_lag`), on the road (`road_enveloping`), as extra forces in the plant
+//! ([`PlantAddons`] → [`ExtraForces`]: `susp_friction`, `damper_asymmetry`,
+//! `bearing_clearance`, `static_eccentricity`, `uemf`) or in the sensor stage
+//! (`accel_lowpass`, `wheel_speed_quantization`). The plant forms are evaluated in the
+//! right-hand side: no allocation, no dynamic dispatch.
+
+use serde::Serialize;
+
+use crate::math;
+use crate::vehicle::{idx, ExtraForces, N};
+
+/// The effects the diagnosis knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EffectId {
+    /// Hydraulic caliper lag and dead time between `T_brake_cmd` and the applied torque.
+    BrakeLag,
+    /// Coulomb (dry) friction in the suspension strut.
+    SuspFriction,
+    /// Different damping in compression and rebound.
+    DamperAsymmetry,
+    /// Radial clearance (dead zone) in the motor bearing.
+    BearingClearance,
+    /// Rotor mass imbalance / static eccentricity: once-per-revolution forcing.
+    StaticEccentricity,
+    /// Geometric filtering of short road wavelengths by the tyre footprint.
+    RoadEnveloping,
+    /// Tone-ring quantisation and period-measurement latency of the wheel-speed sensor.
+    WheelSpeedQuantization,
+    /// Limited accelerometer bandwidth.
+    AccelLowpass,
+    /// The motor's unbalanced electromagnetic force (a torque-dependent negative stiffness).
+    Uemf,
+}
+
+/// Where in the replay an effect acts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// On a measured input before it drives the plant.
+    Input,
+    /// On the measured road profile.
+    Road,
+    /// Extra forces in the equations of motion.
+    Plant,
+    /// On the simulated signals, in the sensor stage.
+    Sensor,
+}
+
+/// How a parameter is searched: on a log scale (strictly positive) or a linear one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scale {
+    /// θ = ln p.
+    Log,
+    /// θ = p.
+    Linear,
+}
+
+/// One parameter of an effect.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ParamSpec {
+    /// Report key (`tau_s`, ...).
+    pub name: &'static str,
+    /// SI unit.
+    pub unit: &'static str,
+    /// Physical lower bound.
+    pub lo: f64,
+    /// Physical upper bound.
+    pub hi: f64,
+    /// Search scale.
+    pub scale: Scale,
+    /// One parameter per run (a nuisance, e.g. an unknown angular phase) instead of one per case.
+    pub per_run: bool,
+}
+
+impl ParamSpec {
+    /// θ of a physical value.
+    pub fn to_theta(&self, p: f64) -> f64 {
+        match self.scale {
+            Scale::Log => p.max(self.lo * 1e-3).ln(),
+            Scale::Linear => p,
+        }
+    }
+
+    /// Physical value of θ.
+    pub fn from_theta(&self, t: f64) -> f64 {
+        match self.scale {
+            Scale::Log => t.exp(),
+            Scale::Linear => t,
+        }
+    }
+
+    /// Centre and half-width of the bounds in θ (the prior is N(centre, half-width²)).
+    pub fn theta_box(&self) -> (f64, f64) {
+        let (a, b) = (self.to_theta(self.lo), self.to_theta(self.hi));
+        (0.5 * (a + b), 0.5 * (b - a))
+    }
+}
+
+/// Where an effect should show up and what it is confused with (`docs/diagnosis.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Signature {
+    /// Channels, most affected first.
+    pub channels: &'static [&'static str],
+    /// Bands (names of [`super::bands`]).
+    pub bands: &'static [&'static str],
+    /// Phases (names of [`super::PHASES`]).
+    pub phases: &'static [&'static str],
+    /// Wheel orders (per revolution), if order-locked.
+    pub orders: &'static [f64],
+    /// Needs runs with the motor carrying current.
+    pub needs_motor: bool,
+    /// Needs a measured road profile.
+    pub needs_road: bool,
+    /// Effects with a similar signature.
+    pub confused_with: &'static [EffectId],
+    /// The experiment that separates it from those.
+    pub discriminate: &'static str,
+}
+
+const fn pspec(name: &'static str, unit: &'static str, lo: f64, hi: f64, scale: Scale) -> ParamSpec {
+    ParamSpec {
+        name,
+        unit,
+        lo,
+        hi,
+        scale,
+        per_run: false,
+    }
+}
+
+const P_BRAKE_LAG: [ParamSpec; 2] = [
+    pspec("tau_s", "s", 1e-3, 0.3, Scale::Log),
+    pspec("dead_time_s", "s", 0.0, 0.04, Scale::Linear),
+];
+const P_SUSP_FRICTION: [ParamSpec; 1] = [pspec("f_c_n", "N", 2.0, 600.0, Scale::Log)];
+const P_DAMPER_ASYMMETRY: [ParamSpec; 1] = [pspec("ratio", "-", 0.2, 5.0, Scale::Log)];
+const P_BEARING_CLEARANCE: [ParamSpec; 1] = [pspec("clearance_m", "m", 2e-6, 1e-3, Scale::Log)];
+const P_STATIC_ECCENTRICITY: [ParamSpec; 2] = [
+    pspec("m_e_kgm", "kg·m", 1e-5, 0.1, Scale::Log),
+    ParamSpec {
+        name: "phase_rad",
+        unit: "rad",
+        lo: -core::f64::consts::PI,
+        hi: core::f64::consts::PI,
+        scale: Scale::Linear,
+        per_run: true,
+    },
+];
+const P_ROAD_ENVELOPING: [ParamSpec; 1] = [pspec("length_m", "m", 0.01, 0.6, Scale::Log)];
+const P_WHEEL_SPEED_QUANTIZATION: [ParamSpec; 2] = [
+    pspec("teeth", "-", 8.0, 240.0, Scale::Log),
+    pspec("latency_s", "s", 0.0, 0.01, Scale::Linear),
+];
+const P_ACCEL_LOWPASS: [ParamSpec; 1] = [pspec("fc_hz", "Hz", 1.0, 400.0, Scale::Log)];
+const P_UEMF: [ParamSpec; 1] = [pspec("k_u", "N/m per N·m", 10.0, 3e6, Scale::Log)];
+
+use EffectId::*;
+
+impl EffectId {
+    /// Every effect, in report order.
+    pub const ALL: [EffectId; 9] = [
+        BrakeLag,
+        SuspFriction,
+        DamperAsymmetry,
+        BearingClearance,
+        StaticEccentricity,
+        RoadEnveloping,
+        WheelSpeedQuantization,
+        AccelLowpass,
+        Uemf,
+    ];
+
+    /// The id of `data_format.md`.
+    pub fn id(self) -> &'static str {
+        match self {
+            BrakeLag => "brake_lag",
+            SuspFriction => "susp_friction",
+            DamperAsymmetry => "damper_asymmetry",
+            BearingClearance => "bearing_clearance",
+            StaticEccentricity => "static_eccentricity",
+            RoadEnveloping => "road_enveloping",
+            WheelSpeedQuantization => "wheel_speed_quantization",
+            AccelLowpass => "accel_lowpass",
+            Uemf => "uemf",
+        }
+    }
+
+    /// The effect of an id.
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|e| e.id() == s)
+    }
+
+    /// Stage of the replay where it acts.
+    pub fn stage(self) -> Stage {
+        match self {
+            BrakeLag => Stage::Input,
+            RoadEnveloping => Stage::Road,
+            AccelLowpass | WheelSpeedQuantization => Stage::Sensor,
+            _ => Stage::Plant,
+        }
+    }
+
+    /// Parameters, with bounds.
+    pub fn params(self) -> &'static [ParamSpec] {
+        match self {
+            BrakeLag => &P_BRAKE_LAG,
+            SuspFriction => &P_SUSP_FRICTION,
+            DamperAsymmetry => &P_DAMPER_ASYMMETRY,
+            BearingClearance => &P_BEARING_CLEARANCE,
+            StaticEccentricity => &P_STATIC_ECCENTRICITY,
+            RoadEnveloping => &P_ROAD_ENVELOPING,
+            WheelSpeedQuantization => &P_WHEEL_SPEED_QUANTIZATION,
+            AccelLowpass => &P_ACCEL_LOWPASS,
+            Uemf => &P_UEMF,
+        }
+    }
+
+    /// Screening grid of the main parameter (physical values, weak to strong); the other
+    /// parameters take [`EffectId::default_others`].
+    pub fn screen_grid(self) -> &'static [f64] {
+        match self {
+            BrakeLag => &[0.004, 0.012, 0.035, 0.1],
+            SuspFriction => &[10.0, 40.0, 150.0],
+            DamperAsymmetry => &[0.5, 2.0],
+            BearingClearance => &[2e-5, 1e-4, 4e-4],
+            StaticEccentricity => &[3e-4, 3e-3, 2e-2],
+            RoadEnveloping => &[0.04, 0.12, 0.3],
+            WheelSpeedQuantization => &[100.0, 40.0, 16.0],
+            AccelLowpass => &[120.0, 40.0, 12.0, 4.0],
+            Uemf => &[3e3, 3e4, 3e5],
+        }
+    }
+
+    /// Values of the parameters after the first during screening.
+    pub fn default_others(self) -> &'static [f64] {
+        match self {
+            BrakeLag => &[0.005],
+            StaticEccentricity => &[0.0],
+            WheelSpeedQuantization => &[0.001],
+            _ => &[],
+        }
+    }
+
+    /// Signature.
+    pub fn signature(self) -> Signature {
+        match self {
+            BrakeLag => Signature {
+                channels: &["omega_wheel", "ax_body", "v_vehicle"],
+                bands: &["abs_cycling", "wheel_hop", "relaxation"],
+                phases: &["brake_onset", "abs_high_speed", "abs_low_speed"],
+                orders: &[],
+                needs_motor: false,
+                needs_road: false,
+                confused_with: &[WheelSpeedQuantization],
+                discriminate: "a coast-down or constant-speed run (no brake command): the lag \
+                               vanishes while tone-ring quantisation stays; or a second speed \
+                               (quantisation latency scales with 1/ω, a hydraulic lag does not)",
+            },
+            SuspFriction => Signature {
+                channels: &["az_body", "z_susp", "Fz_tire"],
+                bands: &["body", "wheel_hop"],
+                phases: &["cruise", "abs_high_speed", "abs_low_speed"],
+                orders: &[],
+                needs_motor: false,
+                needs_road: false,
+                confused_with: &[DamperAsymmetry],
+                discriminate: "a smoother road (ISO A) or a lower speed: dry friction dominates \
+                               at small strut velocities and locks the strut, viscous asymmetry \
+                               scales with the velocity",
+            },
+            DamperAsymmetry => Signature {
+                channels: &["az_body", "z_susp", "Fz_tire"],
+                bands: &["body", "wheel_hop"],
+                phases: &["cruise", "abs_high_speed", "abs_low_speed"],
+                orders: &[],
+                needs_motor: false,
+                needs_road: false,
+                confused_with: &[SuspFriction],
+                discriminate: "a rougher road or a higher speed (large strut velocities: the \
+                               compression/rebound force difference grows with |v|)",
+            },
+            BearingClearance => Signature {
+                channels: &["az_axle", "Fz_tire", "ax_body"],
+                bands: &["tyre_belt", "bearing", "wheel_hop"],
+                phases: &["brake_onset", "abs_high_speed", "cruise"],
+                orders: &[],
+                needs_motor: false,
+                needs_road: false,
+                confused_with: &[Uemf],
+                discriminate: "motor on/off runs at the same speed: the UEMF needs current, the \
+                               clearance does not",
+            },
+            StaticEccentricity => Signature {
+                channels: &["az_axle", "Fz_tire", "az_body"],
+                bands: &["wheel_hop", "body", "relaxation"],
+                phases: &["cruise", "abs_high_speed"],
+                orders: &[1.0],
+                needs_motor: false,
+                needs_road: false,
+                confused_with: &[RoadEnveloping],
+                discriminate: "a flat road or a coast-down at two speeds: the imbalance force \
+                               grows with ω² and stays locked to the wheel angle",
+            },
+            RoadEnveloping => Signature {
+                channels: &["Fz_tire", "az_axle", "az_body"],
+                bands: &["wheel_hop", "relaxation", "tyre_belt"],
+                phases: &["cruise", "abs_high_speed", "abs_low_speed"],
+                orders: &[],
+                needs_motor: false,
+                needs_road: true,
+                confused_with: &[AccelLowpass],
+                discriminate: "a wheel force transducer (Fz_tire) or a second speed: enveloping \
+                               filters in space (its corner frequency scales with speed), the \
+                               accelerometer filters in time",
+            },
+            WheelSpeedQuantization => Signature {
+                channels: &["omega_wheel"],
+                bands: &["relaxation", "tyre_belt", "wheel_hop"],
+                phases: &["abs_low_speed", "abs_high_speed", "below_cutoff"],
+                orders: &[],
+                needs_motor: false,
+                needs_road: false,
+                confused_with: &[BrakeLag],
+                discriminate: "a constant-speed run: quantisation shows without any brake \
+                               command",
+            },
+            AccelLowpass => Signature {
+                channels: &["az_body", "ax_body"],
+                bands: &["wheel_hop", "relaxation", "tyre_belt"],
+                phases: &["cruise", "abs_high_speed", "abs_low_speed"],
+                orders: &[],
+                needs_motor: false,
+                needs_road: false,
+                confused_with: &[RoadEnveloping],
+                discriminate: "compare with a wheel force transducer or z_susp: the filter acts \
+                               on the accelerometers only",
+            },
+            Uemf => Signature {
+                channels: &["az_axle", "Fz_tire", "ax_body"],
+                bands: &["bearing", "tyre_belt", "wheel_hop"],
+                phases: &["abs_high_speed", "abs_low_speed"],
+                orders: &[24.0],
+                needs_motor: true,
+                needs_road: false,
+                confused_with: &[BearingClearance],
+                discriminate: "repeat the braking with the motor off: the UEMF vanishes with \
+                               the current",
+            },
+        }
+    }
+
+    /// Physical basis, for the report and docs.
+    pub fn basis(self) -> &'static str {
+        match self {
+            BrakeLag => "first-order lag τ and dead time d between T_brake_cmd and the applied caliper torque",
+            SuspFriction => "smoothed Coulomb force F_c·tanh(v/5 mm/s) in parallel with the strut",
+            DamperAsymmetry => "bilinear damper: c_rebound/c_compression = ratio, mean c_sus",
+            BearingClearance => "linear dead zone of radius c on the radial rotor-stator displacement",
+            StaticEccentricity => "rotating force m_e·ω² at the wheel angle + a per-run phase",
+            RoadEnveloping => "zero-phase exponential smoothing of the measured road over a length ℓ",
+            WheelSpeedQuantization => "mean of ω over one tooth period 2π/(N ω), reported with a latency",
+            AccelLowpass => "first-order low-pass at f_c on az_body and ax_body",
+            Uemf => "negative radial stiffness k_u·|T_motor| between rotor and stator",
+        }
+    }
+}
+
+/// An effect with physical parameter values. `values` holds the case-wide parameters in the
+/// order of [`EffectId::params`] (per-run ones excluded); `per_run[k]` the per-run ones of run k.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EffectValue {
+    /// The effect.
+    pub id: EffectId,
+    /// Case-wide parameters.
+    pub values: Vec<f64>,
+    /// Per-run nuisance parameters, by run index.
+    pub per_run: Vec<Vec<f64>>,
+}
+
+impl EffectValue {
+    /// Case-wide parameter specs.
+    pub fn global_specs(id: EffectId) -> Vec<ParamSpec> {
+        id.params().iter().copied().filter(|p| !p.per_run).collect()
+    }
+
+    /// Per-run parameter specs.
+    pub fn run_specs(id: EffectId) -> Vec<ParamSpec> {
+        id.params().iter().copied().filter(|p| p.per_run).collect()
+    }
+
+    /// A parameter by name for run `run` (per-run ones from that run, 0 when absent).
+    pub fn get(&self, name: &str, run: usize) -> f64 {
+        let g = Self::global_specs(self.id);
+        if let Some(k) = g.iter().position(|p| p.name == name) {
+            return self.values.get(k).copied().unwrap_or(0.0);
+        }
+        let r = Self::run_specs(self.id);
+        r.iter()
+            .position(|p| p.name == name)
+            .and_then(|k| self.per_run.get(run).and_then(|v| v.get(k)).copied())
+            .unwrap_or(0.0)
+    }
+}
+
+/// The plant-stage forms of a set of effects for one run, in plain numbers.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PlantAddons {
+    /// Coulomb strut friction F_c, N.
+    pub coulomb_n: Option<f64>,
+    /// Damper (compression, rebound) coefficients replacing c_sus, N·s/m.
+    pub asym: Option<(f64, f64)>,
+    /// Bearing clearance c and k_bear, (m, N/m).
+    pub clearance: Option<(f64, f64)>,
+    /// Imbalance m·e (kg·m) and phase (rad).
+    pub imbalance: Option<(f64, f64)>,
+    /// UEMF negative stiffness per N·m of motor torque, N/m/(N·m), with the static bearing sag.
+    pub uemf: Option<(f64, f64)>,
+    /// Nominal c_sus (for the asymmetry), N·s/m.
+    pub c_sus: f64,
+}
+
+/// Width of the velocity smoothing of the Coulomb and asymmetry forms, m/s.
+pub const V_SMOOTH: f64 = 0.005;
+
+/// Half-width of the smoothing of the clearance dead zone, as a fraction of the clearance.
+pub const DZ_SMOOTH: f64 = 0.1;
+
+impl PlantAddons {
+    /// Whether any plant-stage effect is present.
+    pub fn any(&self) -> bool {
+        self.coulomb_n.is_some()
+            || self.asym.is_some()
+            || self.clearance.is_some()
+            || self.imbalance.is_some()
+            || self.uemf.is_some()
+    }
+
+    /// The addons of `effects` for run `run`, with the plant's nominal values.
+    pub fn of(effects: &[EffectValue], run: usize, c_sus: f64, k_bear: f64, sag: f64) -> Self {
+        let mut a = Self {
+            c_sus,
+            ..Default::default()
+        };
+        for e in effects {
+            match e.id {
+                SuspFriction => a.coulomb_n = Some(e.get("f_c_n", run)),
+                DamperAsymmetry => {
+                    let r = e.get("ratio", run).max(1e-3);
+                    let c_comp = 2.0 * c_sus / (1.0 + r);
+                    a.asym = Some((c_comp, r * c_comp));
+                }
+                BearingClearance => a.clearance = Some((e.get("clearance_m", run), k_bear)),
+                StaticEccentricity => {
+                    a.imbalance = Some((e.get("m_e_kgm", run), e.get("phase_rad", run)))
+                }
+                Uemf => a.uemf = Some((e.get("k_u", run), sag)),
+                _ => {}
+            }
+        }
+        a
+    }
+
+    /// The extra forces at state `y` with the motor braking torque `t_motor` (N·m).
+    #[inline]
+    pub fn forces(&self, y: &[f64; N], t_motor: f64) -> ExtraForces {
+        let mut f = ExtraForces::ZERO;
+        let v_rel = y[idx::Z_MS + idx::VEL] - y[idx::Z_S + idx::VEL];
+        if let Some(fc) = self.coulomb_n {
+            f.f_sus += fc * math::tanh(v_rel / V_SMOOTH);
+        }
+        if let Some((c_comp, c_reb)) = self.asym {
+            // Compression: v_rel > 0 (z_susp grows).
+            let s = 0.5 * (1.0 + math::tanh(v_rel / V_SMOOTH));
+            let c = c_comp * s + c_reb * (1.0 - s);
+            f.f_sus += (c - self.c_sus) * v_rel;
+        }
+        let dz = y[idx::Z_MR] - y[idx::Z_MS];
+        let dx = y[idx::X_MR] - y[idx::X_MS];
+        if let Some((c, k)) = self.clearance {
+            // Radial dead zone, smoothed over ±DZ_SMOOTH·c: the bearing spring acts on
+            // max(|δ| − c, 0) along δ. Extra force = that minus the nominal k·δ.
+            let r = (dz * dz + dx * dx).sqrt();
+            if r > 1e-15 {
+                let w = (DZ_SMOOTH * c).max(1e-12);
+                let e = r - c;
+                let pen = 0.5 * (e + (e * e + w * w).sqrt()); // softplus-like, ≥ 0
+                let scale = pen / r - 1.0;
+                f.f_bv += k * scale * dz;
+                f.f_bl += k * scale * dx;
+            }
+        }
+        if let Some((me, phase)) = self.imbalance {
+            let w = y[idx::TH_MR + idx::VEL];
+            let (s, c) = math::sin_cos(y[idx::TH_MR] + phase);
+            let a = me * w * w;
+            f.rotor_x += a * c;
+            f.rotor_z += a * s;
+        }
+        if let Some((k_u, sag)) = self.uemf {
+            // Pulls the rotor away from the stator's centre: + on the rotor, − on the stator,
+            // i.e. a negative contribution to the bearing forces.
+            let k = k_u * t_motor.abs();
+            f.f_bv -= k * (dz - sag);
+            f.f_bl -= k * dx;
+        }
+        f
+    }
+}
+
+/// Brake-lag input stage: the applied torque is the command delayed by `dead` and passed
+/// through a first-order lag `tau` (exact discretisation on the sample grid, linear
+/// interpolation of the delayed command).
+pub fn lag_input(t: &[f64], u: &[f64], tau: f64, dead: f64) -> Vec<f64> {
+    let n = t.len();
+    let mut out = Vec::with_capacity(n);
+    let mut hint = 0usize;
+    let mut y = 0.0;
+    for i in 0..n {
+        let td = t[i] - dead;
+        let ud = if td <= t[0] {
+            0.0 // nothing before the record: the brake is off
+        } else {
+            super::signal::interp(t, u, td, &mut hint)
+        };
+        if i == 0 {
+            y = ud;
+        } else {
+            let a = 1.0 - (-(t[i] - t[i - 1]) / tau.max(1e-9)).exp();
+            y += a * (ud - y);
+        }
+        out.push(y);
+    }
+    out
+}
+
+/// Accelerometer low-pass of the library: first order at `fc` (Hz), exact discretisation.
+pub fn lowpass(t: &[f64], x: &[f64], fc: f64) -> Vec<f64> {
+    let mut out = Vec::with_capacity(x.len());
+    let w = core::f64::consts::TAU * fc;
+    let mut y = x.first().copied().unwrap_or(0.0);
+    for i in 0..x.len() {
+        if i > 0 {
+            let a = 1.0 - (-w * (t[i] - t[i - 1])).exp();
+            y += a * (x[i] - y);
+        }
+        out.push(y);
+    }
+    out
+}
+
+/// Tone-ring wheel speed of the library: the mean of ω over the last tooth period
+/// T = 2π/(teeth·|ω|) ending `latency` s before each sample (trapezoid integral of ω, i.e. the
+/// angle travelled over the period divided by the period).
+pub fn tone_ring(t: &[f64], w: &[f64], teeth: f64, latency: f64) -> Vec<f64> {
+    let n = t.len();
+    // Cumulative angle.
+    let mut th = vec![0.0; n];
+    for i in 1..n {
+        th[i] = th[i - 1] + 0.5 * (w[i] + w[i - 1]) * (t[i] - t[i - 1]);
+    }
+    let pitch = core::f64::consts::TAU / teeth.max(1.0);
+    let mut h1 = 0usize;
+    let mut h2 = 0usize;
+    (0..n)
+        .map(|i| {
+            let te = t[i] - latency;
+            let the = super::signal::interp(t, &th, te.max(t[0]), &mut h1);
+            let wi = super::signal::interp(t, w, te.max(t[0]), &mut h2).abs();
+            let period = (pitch / wi.max(1e-3)).min(0.2);
+            let ts = te - period;
+            if ts <= t[0] {
+                return super::signal::interp(t, w, te.max(t[0]), &mut h2.clone());
+            }
+            let mut h3 = 0usize;
+            let ths = super::signal::interp(t, &th, ts, &mut h3);
+            (the - ths) / period
+        })
+        .collect()
+}
+
+/// Road enveloping of the library: zero-phase (forward–backward) first-order smoothing of the
+/// road heights over a length `ell` (m) on the uniform grid `ds`.
+pub fn envelope_road(z: &[f64], ds: f64, ell: f64) -> Vec<f64> {
+    let a = 1.0 - (-ds / ell.max(1e-6)).exp();
+    let mut f = z.to_vec();
+    let mut y = f.first().copied().unwrap_or(0.0);
+    for v in f.iter_mut() {
+        y += a * (*v - y);
+        *v = y;
+    }
+    let mut y = f.last().copied().unwrap_or(0.0);
+    for v in f.iter_mut().rev() {
+        y += a * (*v - y);
+        *v = y;
+    }
+    f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state() -> [f64; N] {
+        [0.0; N]
+    }
+
+    #[test]
+    fn every_data_format_id_is_known_and_round_trips() {
+        for id in [
+            "brake_lag",
+            "susp_friction",
+            "damper_asymmetry",
+            "bearing_clearance",
+            "static_eccentricity",
+            "road_enveloping",
+            "wheel_speed_quantization",
+            "accel_lowpass",
+            "uemf",
+        ] {
+            let e = EffectId::parse(id).expect(id);
+            assert_eq!(e.id(), id);
+            assert!(!e.params().is_empty());
+            for p in e.params() {
+                assert!(p.lo < p.hi, "{id}.{}", p.name);
+            }
+            assert!(!e.signature().channels.is_empty());
+            for c in e.signature().confused_with {
+                assert!(c.signature().confused_with.contains(&e), "{id} ↔ {}", c.id());
+            }
+        }
+    }
+
+    #[test]
+    fn coulomb_form_saturates_at_its_force_and_opposes_motion() {
+        let a = PlantAddons {
+            coulomb_n: Some(80.0),
+            ..Default::default()
+        };
+        let mut y = state();
+        y[idx::Z_MS + idx::VEL] = 0.2; // compression
+        assert!((a.forces(&y, 0.0).f_sus - 80.0).abs() < 1e-9);
+        y[idx::Z_MS + idx::VEL] = -0.2;
+        assert!((a.forces(&y, 0.0).f_sus + 80.0).abs() < 1e-9);
+        y[idx::Z_MS + idx::VEL] = 0.0;
+        assert_eq!(a.forces(&y, 0.0).f_sus, 0.0);
+    }
+
+    #[test]
+    fn asymmetric_damper_has_its_ratio_and_mean() {
+        let c = 1800.0;
+        let e = EffectValue {
+            id: DamperAsymmetry,
+            values: vec![3.0],
+            per_run: vec![],
+        };
+        let a = PlantAddons::of(&[e], 0, c, 2e7, 1e-4);
+        let mut y = state();
+        let v = 0.3;
+        y[idx::Z_MS + idx::VEL] = v;
+        let comp = c * v + a.forces(&y, 0.0).f_sus;
+        y[idx::Z_MS + idx::VEL] = -v;
+        let reb = c * -v + a.forces(&y, 0.0).f_sus;
+        assert!((reb.abs() / comp - 3.0).abs() < 1e-6, "{comp} {reb}");
+        assert!((0.5 * (comp + reb.abs()) / v - c).abs() < 1e-6);
+    }
+
+    #[test]
+    fn dead_zone_cancels_the_bearing_spring_inside_the_clearance() {
+        let k = 2e7;
+        let a = PlantAddons {
+            clearance: Some((1e-4, k)),
+            ..Default::default()
+        };
+        let mut y = state();
+        y[idx::Z_MR] = 2e-5; // well inside
+        let f = a.forces(&y, 0.0);
+        // Total bearing force k·dz + extra ≈ 0 (up to the smoothing).
+        assert!((k * 2e-5 + f.f_bv).abs() < 0.02 * k * 2e-5, "{}", f.f_bv);
+        y[idx::Z_MR] = 5e-4; // well outside: k·(|δ| − c)
+        let f = a.forces(&y, 0.0);
+        assert!((k * 5e-4 + f.f_bv - k * 4e-4).abs() < 1e-3 * k * 4e-4);
+    }
+
+    #[test]
+    fn imbalance_force_is_m_e_omega_squared_at_the_wheel_angle() {
+        let a = PlantAddons {
+            imbalance: Some((0.002, 0.0)),
+            ..Default::default()
+        };
+        let mut y = state();
+        y[idx::TH_MR + idx::VEL] = 50.0;
+        y[idx::TH_MR] = core::f64::consts::FRAC_PI_2;
+        let f = a.forces(&y, 0.0);
+        assert!((f.rotor_z - 0.002 * 2500.0).abs() < 1e-9);
+        assert!(f.rotor_x.abs() < 1e-9);
+    }
+
+    #[test]
+    fn uemf_form_is_a_negative_stiffness_that_needs_current() {
+        let a = PlantAddons {
+            uemf: Some((1e4, 0.0)),
+            ..Default::default()
+        };
+        let mut y = state();
+        y[idx::Z_MR] = 1e-5;
+        assert_eq!(a.forces(&y, 0.0).f_bv, 0.0);
+        let f = a.forces(&y, 50.0);
+        assert!((f.f_bv + 1e4 * 50.0 * 1e-5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn first_order_lag_step_response_and_dead_time() {
+        let t: Vec<f64> = (0..1000).map(|i| i as f64 * 1e-3).collect();
+        let u: Vec<f64> = t.iter().map(|x| if *x >= 0.1 { 1.0 } else { 0.0 }).collect();
+        let y = lag_input(&t, &u, 0.02, 0.01);
+        assert!(y[105] < 1e-12);
+        // At dead + τ after the step: 1 − 1/e.
+        let k = 100 + 10 + 20;
+        assert!((y[k] - (1.0 - (-1.0f64).exp())).abs() < 0.03, "{}", y[k]);
+    }
+
+    #[test]
+    fn lowpass_has_minus_3db_at_fc() {
+        let t: Vec<f64> = (0..20000).map(|i| i as f64 * 1e-4).collect();
+        let x: Vec<f64> = t
+            .iter()
+            .map(|t| (core::f64::consts::TAU * 20.0 * t).sin())
+            .collect();
+        let y = lowpass(&t, &x, 20.0);
+        let amp = y[10000..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!((amp - 0.5f64.sqrt()).abs() < 0.02, "{amp}");
+    }
+
+    #[test]
+    fn tone_ring_returns_a_constant_speed_and_delays_a_ramp() {
+        let t: Vec<f64> = (0..2000).map(|i| i as f64 * 1e-3).collect();
+        let w = vec![40.0; 2000];
+        let y = tone_ring(&t, &w, 48.0, 0.0);
+        assert!((y[1000] - 40.0).abs() < 1e-9);
+        // Ramp ω = 20 + 10 t: the mean over the period ending at t − L is ω(t − L − T/2).
+        let w: Vec<f64> = t.iter().map(|x| 20.0 + 10.0 * x).collect();
+        let y = tone_ring(&t, &w, 48.0, 0.002);
+        let period = core::f64::consts::TAU / 48.0 / w[998];
+        let expect = 20.0 + 10.0 * (1.0 - 0.002 - 0.5 * period);
+        assert!((y[1000] - expect).abs() < 2e-3, "{} {expect}", y[1000]);
+    }
+
+    #[test]
+    fn road_envelope_keeps_dc_and_attenuates_short_waves() {
+        let ds = 0.005;
+        let z: Vec<f64> = (0..4000)
+            .map(|i| 0.01 + 0.001 * (core::f64::consts::TAU * i as f64 * ds / 0.05).sin())
+            .collect();
+        let f = envelope_road(&z, ds, 0.1);
+        let mid = &f[1500..2500];
+        let mean = mid.iter().sum::<f64>() / mid.len() as f64;
+        assert!((mean - 0.01).abs() < 1e-5);
+        let amp = mid.iter().fold(0.0f64, |m, v| m.max((v - 0.01).abs()));
+        // Zero-phase first order twice: gain 1/(1 + (kℓ)²) with k = 2π/λ.
+        let k = core::f64::consts::TAU / 0.05 * 0.1;
+        assert!((amp / 0.001 - 1.0 / (1.0 + k * k)).abs() < 0.01, "{amp}");
+    }
+}

@@ -1,0 +1,903 @@
+//! # Part 2: which effect causes the gap, and how far the gap shrinks once it is added
+//!
+//! Forward selection over the effect library ([`super::effects`]), one effect per step:
+//!
+//! 1. **Screening.** Each applicable effect is added to the current model at a few strengths
+//!    (its [`EffectId::screen_grid`]); the drop of the whitened residual energy over all runs is
+//!    its score, and the cosine between the energy pattern it removes over the gap-map cells
+//!    and the observed pattern is its signature match. The best few go on.
+//! 2. **Joint fit.** Effect and nominal parameters are calibrated together on all runs
+//!    (bounded, with weakly informative priors, argmin trust region).
+//! 3. **Tests.** Leave-one-run-out held-out error (one Gauss–Newton step of the fit without the
+//!    run, then an actual replay of the held-out run), ΔBIC with the effective sample size of
+//!    the autocorrelated residuals, and a parametric bootstrap of the linearised
+//!    likelihood-ratio statistic under an AR(4) noise model fitted to the current residuals;
+//!    p-values Holm-corrected over the effects screened. An effect is accepted only when all
+//!    three agree.
+//! 4. **Confounding.** Effect parameters correlated with nominal ones, and confusable effects
+//!    that explain nearly as much, are flagged with the experiment that separates them.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+use super::calibrate::{calibrate_spec, CalOptions, CalSpec};
+use super::effects::{EffectId, EffectValue, ParamSpec};
+use super::reader::{Case, RunRoad};
+use super::replay::CalParam;
+use super::sensors::{Gaussian, OUTPUTS};
+use super::{analyse_run_with, Analysed, DiagnoseOptions, EffectEntry, NoiseFloor};
+use crate::Result;
+
+/// Settings of the effect tests.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HypOptions {
+    /// Effects taken from the screening to the joint fit at each step.
+    pub shortlist: usize,
+    /// Most effects accepted (forward steps).
+    pub max_effects: usize,
+    /// Family-wise significance level (Holm).
+    pub alpha: f64,
+    /// Smallest ΔBIC for acceptance.
+    pub min_delta_bic: f64,
+    /// Smallest held-out shrink on the affected channels for acceptance.
+    pub min_heldout_shrink: f64,
+    /// Bootstrap draws.
+    pub bootstrap: usize,
+    /// Trust-region iterations of each joint fit.
+    pub fit_iters: u64,
+    /// Seed of the bootstrap.
+    pub seed: u64,
+    /// Smallest screening score (fraction of the residual energy) for the shortlist.
+    pub min_screen: f64,
+}
+
+impl Default for HypOptions {
+    fn default() -> Self {
+        Self {
+            shortlist: 3,
+            max_effects: 2,
+            alpha: 0.05,
+            min_delta_bic: 10.0,
+            min_heldout_shrink: 0.05,
+            bootstrap: 399,
+            fit_iters: 12,
+            seed: 0xD1A6,
+            min_screen: 1e-3,
+        }
+    }
+}
+
+/// Residual vector layout of one run: (channel index, length) segments in order.
+type Layout = Vec<(usize, usize)>;
+
+/// The whitened residuals of the fits.
+pub(crate) struct Fitter<'a> {
+    case: &'a Case,
+    opts: &'a DiagnoseOptions,
+    /// Whitening σ per output channel (0: not used).
+    sigma: [f64; 7],
+}
+
+/// The current model: calibration factors and effects.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Model {
+    /// Nominal factors.
+    pub factors: Vec<(CalParam, f64)>,
+    /// Effects.
+    pub effects: Vec<EffectValue>,
+}
+
+#[cfg(feature = "parallel")]
+fn par_runs<T: Send>(n: usize, f: impl Fn(usize) -> Result<T> + Sync + Send) -> Result<Vec<T>> {
+    use rayon::prelude::*;
+    (0..n).into_par_iter().map(f).collect()
+}
+
+#[cfg(not(feature = "parallel"))]
+fn par_runs<T: Send>(n: usize, f: impl Fn(usize) -> Result<T> + Sync + Send) -> Result<Vec<T>> {
+    (0..n).map(f).collect()
+}
+
+impl<'a> Fitter<'a> {
+    /// Whitening from the nominal analysis: each channel by the RMS of its residual (at least
+    /// its noise floor), so that every channel weighs the same in the fits.
+    pub fn new(
+        case: &'a Case,
+        opts: &'a DiagnoseOptions,
+        analysed: &[Analysed],
+        floors: &BTreeMap<String, NoiseFloor>,
+    ) -> Self {
+        let mut sigma = [0.0; 7];
+        for (c, ch) in OUTPUTS.iter().enumerate() {
+            let (mut e, mut n) = (0.0, 0usize);
+            for a in analysed {
+                if let Some(r) = &a.series.resid[c] {
+                    e += super::signal::energy(r);
+                    n += r.len();
+                }
+            }
+            if n > 0 {
+                let floor = floors.get(*ch).map_or(0.0, |f| f.rms);
+                sigma[c] = (e / n as f64).sqrt().max(floor).max(1e-12);
+            }
+        }
+        Self { case, opts, sigma }
+    }
+
+    /// Whitened residual of run `k` and its layout.
+    fn run_resid(&self, k: usize, m: &Model) -> Result<(Vec<f64>, Layout)> {
+        let run = &self.case.runs[k];
+        let a = analyse_run_with(
+            self.case,
+            run,
+            k,
+            &m.factors,
+            &m.effects,
+            self.opts,
+            None,
+        )?;
+        let mut out = Vec::new();
+        let mut layout = Vec::new();
+        for c in 0..7 {
+            if self.sigma[c] <= 0.0 {
+                continue;
+            }
+            if let Some(r) = &a.series.resid[c] {
+                let s = self.sigma[c];
+                out.extend(r.iter().map(|v| v / s));
+                layout.push((c, r.len()));
+            }
+        }
+        Ok((out, layout))
+    }
+
+    /// Whitened residuals of every run.
+    fn resid(&self, m: &Model) -> Result<Vec<(Vec<f64>, Layout)>> {
+        par_runs(self.case.runs.len(), |k| self.run_resid(k, m))
+    }
+}
+
+fn sse(r: &[(Vec<f64>, Layout)]) -> f64 {
+    r.iter().map(|(v, _)| super::signal::energy(v)).sum()
+}
+
+/// Energy of a residual set restricted to channels `chs`.
+fn sse_channels(r: &[(Vec<f64>, Layout)], chs: &[usize]) -> f64 {
+    let mut e = 0.0;
+    for (v, lay) in r {
+        let mut i = 0;
+        for (c, n) in lay {
+            if chs.contains(c) {
+                e += super::signal::energy(&v[i..i + n]);
+            }
+            i += n;
+        }
+    }
+    e
+}
+
+/// Whether an effect can show in this case at all.
+fn applicable(case: &Case, id: EffectId) -> bool {
+    let sig = id.signature();
+    if sig.needs_motor {
+        let any = case.runs.iter().any(|r| {
+            r.col("T_motor")
+                .is_some_and(|x| x.iter().any(|v| v.abs() > 1.0))
+        });
+        if !any {
+            return false;
+        }
+    }
+    if sig.needs_road
+        && !case
+            .runs
+            .iter()
+            .any(|r| matches!(r.road, RunRoad::Measured { .. }))
+    {
+        return false;
+    }
+    if id == EffectId::BrakeLag
+        && !case.runs.iter().any(|r| {
+            r.col("T_brake_cmd")
+                .is_some_and(|x| x.iter().any(|v| *v > 5.0))
+        })
+    {
+        return false;
+    }
+    // Sensor effects need their channel.
+    match id {
+        EffectId::AccelLowpass => case
+            .runs
+            .iter()
+            .any(|r| r.col("az_body").is_some() || r.col("ax_body").is_some()),
+        _ => true,
+    }
+}
+
+/// One effect with its screening parameters (main value, others at defaults).
+fn screen_value(id: EffectId, main: f64, n_runs: usize, phase: &[f64]) -> EffectValue {
+    let mut values = vec![main];
+    values.extend_from_slice(id.default_others());
+    let g = EffectValue::global_specs(id).len();
+    values.truncate(g);
+    let per_run = if EffectValue::run_specs(id).is_empty() {
+        vec![]
+    } else {
+        (0..n_runs)
+            .map(|k| vec![phase.get(k).copied().unwrap_or(0.0)])
+            .collect()
+    };
+    EffectValue {
+        id,
+        values,
+        per_run,
+    }
+}
+
+/// Screening result of one effect.
+#[derive(Debug, Clone)]
+struct Screen {
+    id: EffectId,
+    start: EffectValue,
+    /// Residual-energy drop as a fraction of the current energy.
+    score: f64,
+}
+
+/// The parameter layout of a hypothesis (current effects + one new).
+struct Hyp {
+    ids: Vec<EffectId>,
+    n_nominal: usize,
+    n_runs: usize,
+}
+
+impl Hyp {
+    fn n_params(&self) -> usize {
+        self.n_nominal
+            + self
+                .ids
+                .iter()
+                .map(|id| {
+                    EffectValue::global_specs(*id).len()
+                        + self.n_runs * EffectValue::run_specs(*id).len()
+                })
+                .sum::<usize>()
+    }
+
+    /// Columns of the parameters of effect `j`.
+    fn columns_of(&self, j: usize) -> Vec<usize> {
+        let mut k = self.n_nominal;
+        let mut out = Vec::new();
+        for (i, id) in self.ids.iter().enumerate() {
+            let n = EffectValue::global_specs(*id).len()
+                + self.n_runs * EffectValue::run_specs(*id).len();
+            if i == j {
+                out.extend(k..k + n);
+            }
+            k += n;
+        }
+        out
+    }
+
+    /// Columns of per-run parameters of run `run`.
+    fn run_columns(&self, run: usize) -> Vec<usize> {
+        let mut k = self.n_nominal;
+        let mut out = Vec::new();
+        for id in &self.ids {
+            let g = EffectValue::global_specs(*id).len();
+            let r = EffectValue::run_specs(*id).len();
+            k += g;
+            for q in 0..r {
+                out.push(k + run * r + q);
+            }
+            k += self.n_runs * r;
+        }
+        out
+    }
+
+    fn specs(&self, nominal: &[CalParam], start: &Model, cal: &CalOptions) -> Vec<CalSpec> {
+        let mut s = Vec::new();
+        for p in nominal {
+            let f = start
+                .factors
+                .iter()
+                .find(|(q, _)| q == p)
+                .map_or(1.0, |x| x.1);
+            s.push(CalSpec {
+                start: f.ln(),
+                ..CalSpec::log_factor(cal)
+            });
+        }
+        let spec = |p: &ParamSpec, v: f64| {
+            let (c, hw) = p.theta_box();
+            CalSpec {
+                center: c,
+                bound: hw,
+                prior_sigma: hw,
+                start: p.to_theta(v.clamp(p.lo, p.hi)),
+            }
+        };
+        for id in &self.ids {
+            let ev = start.effects.iter().find(|e| e.id == *id);
+            for (q, p) in EffectValue::global_specs(*id).iter().enumerate() {
+                let v = ev.and_then(|e| e.values.get(q).copied()).unwrap_or(p.lo);
+                s.push(spec(p, v));
+            }
+            let rs = EffectValue::run_specs(*id);
+            for k in 0..self.n_runs {
+                for (q, p) in rs.iter().enumerate() {
+                    let v = ev
+                        .and_then(|e| e.per_run.get(k).and_then(|x| x.get(q)).copied())
+                        .unwrap_or(0.0);
+                    s.push(spec(p, v));
+                }
+            }
+        }
+        s
+    }
+
+    fn unpack(&self, nominal: &[CalParam], theta: &[f64]) -> Model {
+        let factors = nominal
+            .iter()
+            .zip(theta)
+            .map(|(p, t)| (*p, t.exp()))
+            .collect();
+        let mut k = self.n_nominal;
+        let mut effects = Vec::new();
+        for id in &self.ids {
+            let gs = EffectValue::global_specs(*id);
+            let values: Vec<f64> = gs
+                .iter()
+                .enumerate()
+                .map(|(q, p)| p.from_theta(theta[k + q]))
+                .collect();
+            k += gs.len();
+            let rs = EffectValue::run_specs(*id);
+            let per_run = if rs.is_empty() {
+                vec![]
+            } else {
+                (0..self.n_runs)
+                    .map(|run| {
+                        rs.iter()
+                            .enumerate()
+                            .map(|(q, p)| p.from_theta(theta[k + run * rs.len() + q]))
+                            .collect()
+                    })
+                    .collect()
+            };
+            k += self.n_runs * rs.len();
+            effects.push(EffectValue {
+                id: *id,
+                values,
+                per_run,
+            });
+        }
+        Model { factors, effects }
+    }
+}
+
+/// The outcome of the effect tests.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Outcome {
+    /// Accepted effects (report entries), most important first.
+    pub accepted: Vec<EffectEntry>,
+    /// Every tested effect.
+    pub candidates: Vec<EffectEntry>,
+    /// The final model (calibration + accepted effects).
+    pub model: Option<Model>,
+    /// Screening scores by effect id (fraction of residual energy), first step.
+    pub screening: BTreeMap<String, f64>,
+}
+
+/// AR(p) coefficients and innovation σ by Levinson–Durbin on the autocorrelation.
+fn ar_fit(x: &[f64], p: usize) -> (Vec<f64>, f64) {
+    let n = x.len();
+    if n < 4 * p + 4 {
+        let s = (super::signal::energy(x) / n.max(1) as f64).sqrt();
+        return (vec![], s);
+    }
+    let rho = super::signal::autocorr(x, p);
+    let var = super::signal::energy(x) / n as f64;
+    let mut a = vec![0.0; p];
+    let mut e = 1.0;
+    for k in 0..p {
+        let mut acc = rho[k + 1];
+        for j in 0..k {
+            acc -= a[j] * rho[k - j];
+        }
+        let kappa = if e > 1e-12 { acc / e } else { 0.0 };
+        let prev = a.clone();
+        a[k] = kappa;
+        for j in 0..k {
+            a[j] = prev[j] - kappa * prev[k - 1 - j];
+        }
+        e *= 1.0 - kappa * kappa;
+    }
+    (a, (var * e.max(1e-12)).sqrt())
+}
+
+fn ar_sim(a: &[f64], s: f64, n: usize, g: &mut Gaussian) -> Vec<f64> {
+    let burn = 200;
+    let mut x = vec![0.0; n + burn];
+    for i in 0..n + burn {
+        let mut v = s * g.sample();
+        for (j, c) in a.iter().enumerate() {
+            if i > j {
+                v += c * x[i - 1 - j];
+            }
+        }
+        x[i] = v;
+    }
+    x.split_off(burn)
+}
+
+/// Linearised LR statistic ‖P r‖² of the columns `q` (orthogonalised against the others `n`
+/// already in the model).
+struct Projector {
+    /// Orthonormal basis of the new columns after projecting out the old ones.
+    basis: DMatrix<f64>,
+}
+
+impl Projector {
+    fn new(j: &DMatrix<f64>, new_cols: &[usize], old_cols: &[usize]) -> Option<Self> {
+        let m = j.nrows();
+        let e = DMatrix::from_fn(m, new_cols.len(), |i, k| j[(i, new_cols[k])]);
+        let e_perp = if old_cols.is_empty() {
+            e
+        } else {
+            let nm = DMatrix::from_fn(m, old_cols.len(), |i, k| j[(i, old_cols[k])]);
+            let ntn = nm.transpose() * &nm;
+            let ntn_inv = (ntn.clone() + DMatrix::identity(ntn.nrows(), ntn.ncols()) * 1e-9 * ntn.trace().max(1e-30))
+                .try_inverse()?;
+            let coef = ntn_inv * (nm.transpose() * &e);
+            e.clone() - nm * coef
+        };
+        let qr = e_perp.qr();
+        let r = qr.r();
+        // Drop numerically null directions.
+        let keep: Vec<usize> = (0..r.nrows().min(r.ncols()))
+            .filter(|k| r[(*k, *k)].abs() > 1e-9 * r[(0, 0)].abs().max(1e-300))
+            .collect();
+        if keep.is_empty() {
+            return None;
+        }
+        let q = qr.q();
+        let basis = DMatrix::from_fn(m, keep.len(), |i, k| q[(i, keep[k])]);
+        Some(Self { basis })
+    }
+
+    fn stat(&self, r: &[f64]) -> f64 {
+        let v = DVector::from_column_slice(r);
+        (self.basis.transpose() * v).norm_squared()
+    }
+}
+
+/// Runs the forward selection on a case whose nominal calibration gave `factors`.
+pub(crate) fn test_effects(
+    case: &Case,
+    opts: &DiagnoseOptions,
+    factors: &[(CalParam, f64)],
+    analysed: &[Analysed],
+    floors: &BTreeMap<String, NoiseFloor>,
+) -> Result<Outcome> {
+    let h = &opts.effects;
+    let fitter = Fitter::new(case, opts, analysed, floors);
+    let n_runs = case.runs.len();
+    let mut model = Model {
+        factors: factors.to_vec(),
+        effects: vec![],
+    };
+    let mut out = Outcome::default();
+    let mut r0 = fitter.resid(&model)?;
+    let ids: Vec<EffectId> = EffectId::ALL
+        .iter()
+        .copied()
+        .filter(|id| applicable(case, *id))
+        .collect();
+    let m_tests = ids.len().max(1);
+    let n_total: usize = r0.iter().map(|(v, _)| v.len()).sum();
+    let all_res: Vec<f64> = r0.iter().flat_map(|(v, _)| v.iter().copied()).collect();
+    let infl = super::calibrate::ess_inflation(&all_res).max(1.0);
+    let n_eff = (n_total as f64 / infl).max(10.0);
+    for step in 0..h.max_effects {
+        let e0 = sse(&r0);
+        // 1. Screening.
+        let mut screens: Vec<Screen> = Vec::new();
+        for id in ids.iter().copied() {
+            if model.effects.iter().any(|e| e.id == id) {
+                continue;
+            }
+            let mut best: Option<Screen> = None;
+            for &g in id.screen_grid() {
+                let (ev, e1) = if EffectValue::run_specs(id).is_empty() {
+                    let ev = screen_value(id, g, n_runs, &[]);
+                    let mut m = model.clone();
+                    m.effects.push(ev.clone());
+                    (ev, sse(&fitter.resid(&m)?))
+                } else {
+                    // Per-run phase: the best of four for each run.
+                    let phases = [0.0, 0.5, 1.0, -0.5].map(|f| f * core::f64::consts::PI);
+                    let mut best_k = vec![(f64::INFINITY, 0.0); n_runs];
+                    for ph in phases {
+                        let ev = screen_value(id, g, n_runs, &vec![ph; n_runs]);
+                        let mut m = model.clone();
+                        m.effects.push(ev);
+                        let r = fitter.resid(&m)?;
+                        for (k, (v, _)) in r.iter().enumerate() {
+                            let e = super::signal::energy(v);
+                            if e < best_k[k].0 {
+                                best_k[k] = (e, ph);
+                            }
+                        }
+                    }
+                    let ph: Vec<f64> = best_k.iter().map(|x| x.1).collect();
+                    (
+                        screen_value(id, g, n_runs, &ph),
+                        best_k.iter().map(|x| x.0).sum(),
+                    )
+                };
+                let score = (e0 - e1) / e0.max(1e-300);
+                if best.as_ref().is_none_or(|b| score > b.score) {
+                    best = Some(Screen {
+                        id,
+                        start: ev,
+                        score,
+                    });
+                }
+            }
+            if let Some(b) = best {
+                if step == 0 {
+                    out.screening.insert(id.id().into(), b.score);
+                }
+                screens.push(b);
+            }
+        }
+        screens.sort_by(|a, b| b.score.total_cmp(&a.score));
+        // The shortlist: the best few, down to a tenth of the best score.
+        let top = screens.first().map_or(0.0, |s| s.score);
+        let shortlist: Vec<Screen> = screens
+            .into_iter()
+            .filter(|s| s.score > h.min_screen && s.score >= 0.1 * top)
+            .take(h.shortlist)
+            .collect();
+        if shortlist.is_empty() {
+            break;
+        }
+        // 2–3. Joint fit and tests of each shortlisted effect.
+        let mut tested: Vec<(EffectEntry, Model, Vec<(Vec<f64>, Layout)>, f64)> = Vec::new();
+        for s in &shortlist {
+            let mut ids_h: Vec<EffectId> = model.effects.iter().map(|e| e.id).collect();
+            ids_h.push(s.id);
+            let hyp = Hyp {
+                ids: ids_h,
+                n_nominal: opts.calibrate.len(),
+                n_runs,
+            };
+            let mut start = model.clone();
+            start.effects.push(s.start.clone());
+            let specs = hyp.specs(&opts.calibrate, &start, &opts.cal);
+            let layouts: Vec<Layout> = r0.iter().map(|(_, l)| l.clone()).collect();
+            let f = |theta: &[f64]| -> Result<Vec<f64>> {
+                let m = hyp.unpack(&opts.calibrate, theta);
+                let r = fitter.resid(&m)?;
+                Ok(r.into_iter().flat_map(|(v, _)| v).collect())
+            };
+            let cal = CalOptions {
+                max_iters: h.fit_iters,
+                ..opts.cal
+            };
+            let res = match calibrate_spec(&f, &specs, &cal) {
+                Ok(r) => r,
+                Err(_) => continue,
+            };
+            let fitted = hyp.unpack(&opts.calibrate, &res.theta);
+            let e1: f64 = super::signal::energy(&res.residual);
+            let new_cols = hyp.columns_of(hyp.ids.len() - 1);
+            let k_new = new_cols.len() as f64;
+            let delta_bic = n_eff * (e0 / e1.max(1e-300)).ln() - k_new * n_eff.ln();
+            // Held-out: one Gauss–Newton step without run k, then replay run k.
+            let j = &res.jacobian;
+            let mut row0 = vec![0usize; n_runs + 1];
+            for (k, l) in layouts.iter().enumerate() {
+                row0[k + 1] = row0[k] + l.iter().map(|x| x.1).sum::<usize>();
+            }
+            let np = hyp.n_params();
+            let prior_h: Vec<f64> = specs
+                .iter()
+                .map(|s| 1.0 / (s.prior_sigma * s.prior_sigma))
+                .collect();
+            let affected: Vec<usize> = s
+                .id
+                .signature()
+                .channels
+                .iter()
+                .filter_map(|c| super::sensors::output_index(c))
+                .collect();
+            let (mut ho_before, mut ho_after) = (0.0, 0.0);
+            let (mut ho_before_all, mut ho_after_all) = (0.0, 0.0);
+            let mut folds_improved = 0usize;
+            let mut extrap = f64::NAN;
+            let extrap_run = case
+                .runs
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.v0_mps.total_cmp(&b.1.v0_mps))
+                .map(|x| x.0);
+            let jtj = j.transpose() * j;
+            for k in 0..n_runs {
+                let mut hm = DMatrix::<f64>::zeros(np, np);
+                let mut g = DVector::<f64>::zeros(np);
+                let rk = &res.residual[row0[k]..row0[k + 1]];
+                let jk = j.rows(row0[k], row0[k + 1] - row0[k]);
+                // H_{−k} = JᵀJ − J_kᵀJ_k + prior; at the optimum the full gradient ≈ 0, so the
+                // gradient without run k is −J_kᵀ r_k.
+                let jktjk = jk.transpose() * jk;
+                hm += &jtj - jktjk;
+                for q in 0..np {
+                    hm[(q, q)] += prior_h[q];
+                }
+                g -= jk.transpose() * DVector::from_column_slice(rk);
+                // The held-out run's own nuisance parameters stay at their fit.
+                let fixed = hyp.run_columns(k);
+                for &q in &fixed {
+                    for c in 0..np {
+                        hm[(q, c)] = 0.0;
+                        hm[(c, q)] = 0.0;
+                    }
+                    hm[(q, q)] = 1.0;
+                    g[q] = 0.0;
+                }
+                let Some(inv) = hm.try_inverse() else {
+                    continue;
+                };
+                let dtheta = -(inv * g);
+                let mut th: Vec<f64> = res.theta.clone();
+                for q in 0..np {
+                    let sp = &specs[q];
+                    th[q] = (th[q] + dtheta[q])
+                        .clamp(sp.center - 0.999 * sp.bound, sp.center + 0.999 * sp.bound);
+                }
+                let m_k = hyp.unpack(&opts.calibrate, &th);
+                let Ok(after) = fitter.run_resid(k, &m_k) else {
+                    continue;
+                };
+                let before = &r0[k];
+                let b_aff = sse_channels(std::slice::from_ref(before), &affected);
+                let a_aff = sse_channels(std::slice::from_ref(&after), &affected);
+                let b_all = super::signal::energy(&before.0);
+                let a_all = super::signal::energy(&after.0);
+                ho_before += b_aff;
+                ho_after += a_aff;
+                ho_before_all += b_all;
+                ho_after_all += a_all;
+                if a_all < b_all {
+                    folds_improved += 1;
+                }
+                if Some(k) == extrap_run {
+                    extrap = 1.0 - a_all / b_all.max(1e-300);
+                }
+            }
+            let heldout_shrink = 1.0 - ho_after / ho_before.max(1e-300);
+            let heldout_all = 1.0 - ho_after_all / ho_before_all.max(1e-300);
+            // Parametric bootstrap of the linearised LR statistic under AR(4) noise.
+            let old_cols: Vec<usize> = (0..np).filter(|q| !new_cols.contains(q)).collect();
+            let p_value = match Projector::new(j, &new_cols, &old_cols) {
+                None => 1.0,
+                Some(pr) => {
+                    let r_now: Vec<f64> = r0.iter().flat_map(|(v, _)| v.iter().copied()).collect();
+                    let t_obs = pr.stat(&r_now);
+                    let mut models = Vec::new();
+                    for (v, lay) in &r0 {
+                        let mut i = 0;
+                        for (_, n) in lay {
+                            models.push((ar_fit(&v[i..i + n], 4), *n));
+                            i += n;
+                        }
+                    }
+                    let mut g = Gaussian::new(h.seed ^ (step as u64) << 8 ^ s.id as u64);
+                    let mut exceed = 0usize;
+                    for _ in 0..h.bootstrap {
+                        let mut rs = Vec::with_capacity(r_now.len());
+                        for ((a, sd), n) in &models {
+                            rs.extend(ar_sim(a, *sd, *n, &mut g));
+                        }
+                        if pr.stat(&rs) >= t_obs {
+                            exceed += 1;
+                        }
+                    }
+                    (1 + exceed) as f64 / (h.bootstrap + 1) as f64
+                }
+            };
+            // Confounding: correlation of the new parameters with the nominal ones.
+            let mut confounded = Vec::new();
+            for (a, row) in res.correlation.iter().enumerate() {
+                if !new_cols.contains(&a) {
+                    continue;
+                }
+                for (b, rho) in row.iter().enumerate() {
+                    if b < opts.calibrate.len() && rho.abs() > 0.8 {
+                        confounded.push(format!(
+                            "{} ~ {} (ρ = {:.2})",
+                            param_name(&hyp, a),
+                            opts.calibrate[b].key(),
+                            rho
+                        ));
+                    }
+                }
+            }
+            let ev = fitted
+                .effects
+                .iter()
+                .find(|e| e.id == s.id)
+                .cloned()
+                .expect("fitted effect");
+            let mut params = BTreeMap::new();
+            for (q, p) in EffectValue::global_specs(s.id).iter().enumerate() {
+                params.insert(p.name.to_string(), ev.values[q]);
+            }
+            for (k, v) in ev.per_run.iter().enumerate() {
+                for (q, p) in EffectValue::run_specs(s.id).iter().enumerate() {
+                    params.insert(format!("{}.{}", p.name, case.runs[k].id), v[q]);
+                }
+            }
+            let mut evidence = BTreeMap::new();
+            evidence.insert("delta_bic".into(), delta_bic);
+            evidence.insert("p_value".into(), p_value);
+            evidence.insert("screen_score".into(), s.score);
+            evidence.insert("train_shrink".into(), 1.0 - e1 / e0.max(1e-300));
+            evidence.insert("heldout_shrink_all_channels".into(), heldout_all);
+            evidence.insert("extrapolation_shrink".into(), extrap);
+            evidence.insert("folds_improved".into(), folds_improved as f64);
+            evidence.insert("folds".into(), n_runs as f64);
+            evidence.insert("n_eff".into(), n_eff);
+            let entry = EffectEntry {
+                id: s.id.id().into(),
+                params,
+                heldout_shrink,
+                evidence,
+                accepted: Some(false),
+                step: Some(step),
+                confounded_with: confounded,
+                discriminate: None,
+            };
+            let r_fit: Vec<(Vec<f64>, Layout)> = {
+                let mut v = Vec::new();
+                for k in 0..n_runs {
+                    v.push((
+                        res.residual[row0[k]..row0[k + 1]].to_vec(),
+                        layouts[k].clone(),
+                    ));
+                }
+                v
+            };
+            tested.push((entry, fitted, r_fit, e1));
+        }
+        // Holm over the effects screened at this step.
+        let mut order: Vec<usize> = (0..tested.len()).collect();
+        order.sort_by(|a, b| {
+            tested[*a].0.evidence["p_value"].total_cmp(&tested[*b].0.evidence["p_value"])
+        });
+        let m = m_tests.saturating_sub(model.effects.len()).max(1);
+        // Holm step-down adjusted p-values: max over the ranks so far of (m − rank)·p.
+        let mut holm_ok = vec![false; tested.len()];
+        let mut running = 0.0f64;
+        for (rank, &i) in order.iter().enumerate() {
+            let p = tested[i].0.evidence["p_value"];
+            running = running.max((p * m.saturating_sub(rank).max(1) as f64).min(1.0));
+            tested[i].0.evidence.insert("p_holm".into(), running);
+            holm_ok[i] = running <= h.alpha;
+        }
+        let mut pass: Vec<usize> = (0..tested.len())
+            .filter(|i| {
+                let e = &tested[*i].0;
+                holm_ok[*i]
+                    && e.evidence["delta_bic"] >= h.min_delta_bic
+                    && e.heldout_shrink >= h.min_heldout_shrink
+                    && e.evidence["heldout_shrink_all_channels"] > 0.0
+                    && 2 * e.evidence["folds_improved"] as usize >= n_runs
+            })
+            .collect();
+        pass.sort_by(|a, b| {
+            tested[*b].0.evidence["heldout_shrink_all_channels"]
+                .total_cmp(&tested[*a].0.evidence["heldout_shrink_all_channels"])
+        });
+        let best = pass.first().copied();
+        // Confusable alternatives: another tested effect within 30 % of the best's held-out
+        // improvement.
+        if let Some(b) = best {
+            let hb = tested[b].0.evidence["heldout_shrink_all_channels"];
+            let id_b = EffectId::parse(&tested[b].0.id).expect("id");
+            let mut alts = Vec::new();
+            for (i, t) in tested.iter().enumerate() {
+                if i != b && t.0.evidence["heldout_shrink_all_channels"] > 0.7 * hb {
+                    alts.push(t.0.id.clone());
+                }
+            }
+            let entry = &mut tested[b].0;
+            if !alts.is_empty() {
+                entry
+                    .confounded_with
+                    .extend(alts.iter().map(|a| format!("effect {a} explains nearly as much")));
+            }
+            if !alts.is_empty() || !entry.confounded_with.is_empty() {
+                entry.discriminate = Some(id_b.signature().discriminate.to_string());
+            }
+            entry.accepted = Some(true);
+        }
+        let mut accepted_now = None;
+        for (i, (entry, fitted, r_fit, _)) in tested.into_iter().enumerate() {
+            if Some(i) == best {
+                accepted_now = Some((fitted, r_fit));
+                out.accepted.push(entry.clone());
+            }
+            out.candidates.push(entry);
+        }
+        match accepted_now {
+            Some((fitted, r_fit)) => {
+                model = fitted;
+                r0 = r_fit;
+                out.model = Some(model.clone());
+            }
+            None => break,
+        }
+    }
+    Ok(out)
+}
+
+fn param_name(h: &Hyp, col: usize) -> String {
+    let mut k = h.n_nominal;
+    for id in &h.ids {
+        for p in EffectValue::global_specs(*id) {
+            if k == col {
+                return format!("{}.{}", id.id(), p.name);
+            }
+            k += 1;
+        }
+        for _ in 0..h.n_runs {
+            for p in EffectValue::run_specs(*id) {
+                if k == col {
+                    return format!("{}.{}", id.id(), p.name);
+                }
+                k += 1;
+            }
+        }
+    }
+    format!("param {col}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ar_fit_recovers_an_ar1_process() {
+        let mut g = Gaussian::new(4);
+        let x = ar_sim(&[0.8], 1.0, 20000, &mut g);
+        let (a, s) = ar_fit(&x, 4);
+        assert!((a[0] - 0.8).abs() < 0.03, "{a:?}");
+        assert!(a[1..].iter().all(|c| c.abs() < 0.05), "{a:?}");
+        assert!((s - 1.0).abs() < 0.03, "{s}");
+    }
+
+    #[test]
+    fn projector_statistic_is_chi2_under_white_noise() {
+        // Two new columns orthogonalised against one old: E‖P r‖² = 2 for unit white noise.
+        let n = 4000;
+        let j = DMatrix::from_fn(n, 3, |i, k| match k {
+            0 => 1.0,
+            1 => (i as f64 * 0.01).sin(),
+            _ => (i as f64 * 0.037).cos() + 0.3,
+        });
+        let p = Projector::new(&j, &[1, 2], &[0]).unwrap();
+        let mut g = Gaussian::new(8);
+        let m: f64 = (0..400)
+            .map(|_| {
+                let r: Vec<f64> = (0..n).map(|_| g.sample()).collect();
+                p.stat(&r)
+            })
+            .sum::<f64>()
+            / 400.0;
+        assert!((m - 2.0).abs() < 0.3, "{m}");
+    }
+}
