@@ -321,7 +321,7 @@ impl EffectId {
                 orders: &[],
                 needs_motor: false,
                 needs_road: true,
-                confused_with: &[AccelLowpass],
+                confused_with: &[AccelLowpass, StaticEccentricity],
                 discriminate: "a wheel force transducer (Fz_tire) or a second speed: enveloping \
                                filters in space (its corner frequency scales with speed), the \
                                accelerometer filters in time",

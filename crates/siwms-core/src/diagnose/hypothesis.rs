@@ -473,13 +473,16 @@ impl Projector {
     }
 }
 
-/// Runs the forward selection on a case whose nominal calibration gave `factors`.
+/// Runs the forward selection on a case whose nominal calibration gave `factors`. With
+/// `forced`, the steps take exactly those effects in that order and accept them whatever the
+/// tests say (the oracle of the benchmark).
 pub(crate) fn test_effects(
     case: &Case,
     opts: &DiagnoseOptions,
     factors: &[(CalParam, f64)],
     analysed: &[Analysed],
     floors: &BTreeMap<String, NoiseFloor>,
+    forced: Option<&[EffectId]>,
 ) -> Result<Outcome> {
     let h = &opts.effects;
     let fitter = Fitter::new(case, opts, analysed, floors);
@@ -500,12 +503,16 @@ pub(crate) fn test_effects(
     let all_res: Vec<f64> = r0.iter().flat_map(|(v, _)| v.iter().copied()).collect();
     let infl = super::calibrate::ess_inflation(&all_res).max(1.0);
     let n_eff = (n_total as f64 / infl).max(10.0);
-    for step in 0..h.max_effects {
+    let steps = forced.map_or(h.max_effects, |f| f.len());
+    for step in 0..steps {
         let e0 = sse(&r0);
         // 1. Screening.
         let mut screens: Vec<Screen> = Vec::new();
         for id in ids.iter().copied() {
             if model.effects.iter().any(|e| e.id == id) {
+                continue;
+            }
+            if forced.is_some_and(|f| f[step] != id) {
                 continue;
             }
             let mut best: Option<Screen> = None;
@@ -558,7 +565,7 @@ pub(crate) fn test_effects(
         let top = screens.first().map_or(0.0, |s| s.score);
         let shortlist: Vec<Screen> = screens
             .into_iter()
-            .filter(|s| s.score > h.min_screen && s.score >= 0.1 * top)
+            .filter(|s| forced.is_some() || (s.score > h.min_screen && s.score >= 0.1 * top))
             .take(h.shortlist)
             .collect();
         if shortlist.is_empty() {
@@ -802,7 +809,11 @@ pub(crate) fn test_effects(
             tested[*b].0.evidence["heldout_shrink_all_channels"]
                 .total_cmp(&tested[*a].0.evidence["heldout_shrink_all_channels"])
         });
-        let best = pass.first().copied();
+        let best = if forced.is_some() {
+            (!tested.is_empty()).then_some(0)
+        } else {
+            pass.first().copied()
+        };
         // Confusable alternatives: another tested effect within 30 % of the best's held-out
         // improvement.
         if let Some(b) = best {

@@ -166,6 +166,9 @@ pub struct DiagnoseOptions {
     pub sig_ratio: f64,
     /// Smallest share of the excess energy a significant cell must carry.
     pub min_share: f64,
+    /// Smallest above-floor residual energy of a significant cell, as a fraction of its
+    /// channel's signal energy (practical significance: 1e-5 is an NRMSE contribution of 0.3 %).
+    pub min_excess: f64,
     /// Test the effect library (part 2).
     pub test_effects: bool,
     /// Settings of the effect tests.
@@ -185,6 +188,7 @@ impl Default for DiagnoseOptions {
             cal: CalOptions::default(),
             sig_ratio: 16.0,
             min_share: 0.02,
+            min_excess: 1e-5,
             test_effects: true,
             effects: hypothesis::HypOptions::default(),
         }
@@ -956,7 +960,9 @@ pub(crate) fn gap_of(
                 phase: (**ph).to_string(),
                 share,
                 ratio_to_noise: *ratio,
-                significant: *ratio > opts.sig_ratio && share >= opts.min_share,
+                significant: *ratio > opts.sig_ratio
+                    && share >= opts.min_share
+                    && *excess >= opts.min_excess,
             }
         })
         .collect();
@@ -1058,7 +1064,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     let mut remaining = localisation.clone();
     #[cfg(feature = "calibrate")]
     if opts.test_effects && !case.runs.is_empty() {
-        let outcome = hypothesis::test_effects(case, opts, &factors, &analysed, &floors)?;
+        let outcome = hypothesis::test_effects(case, opts, &factors, &analysed, &floors, None)?;
         screening = outcome.screening;
         candidates = outcome.candidates;
         effects_out = outcome.accepted;
@@ -1107,6 +1113,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     replay_info.insert("t_pre".into(), opts.replay.t_pre);
     replay_info.insert("sig_ratio".into(), opts.sig_ratio);
     replay_info.insert("min_share".into(), opts.min_share);
+    replay_info.insert("min_excess".into(), opts.min_excess);
     let report = Report {
         format: "siwms-diagnosis/1".into(),
         status,
@@ -1134,6 +1141,39 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         series: analysed.into_iter().map(|a| a.series).collect(),
         markdown,
     })
+}
+
+/// The oracle of the blind benchmark: the library forms of the *true* effects `ids`, fitted and
+/// scored exactly like a diagnosis would (nominal calibration, joint fit, leave-one-run-out),
+/// but accepted whatever the tests say. Returns one entry per effect, in the order given (each
+/// relative to the model with the effects before it).
+#[cfg(feature = "calibrate")]
+pub fn oracle(
+    case: &Case,
+    ids: &[effects::EffectId],
+    opts: &DiagnoseOptions,
+) -> Result<Vec<EffectEntry>> {
+    let mut floors = BTreeMap::new();
+    for ch in OUTPUTS {
+        if let Some(f) = noise_floor(case, ch) {
+            floors.insert(ch.to_string(), f);
+        }
+    }
+    let cal = run_calibration(case, opts, &floors)?;
+    let factors: Vec<(CalParam, f64)> = match &cal {
+        Some((r, _)) => opts
+            .calibrate
+            .iter()
+            .copied()
+            .zip(r.factors.iter().copied())
+            .collect(),
+        None => vec![],
+    };
+    let analysed = map_runs(&case.runs, |run| {
+        analyse_run(case, run, &factors, opts, None)
+    })?;
+    let out = hypothesis::test_effects(case, opts, &factors, &analysed, &floors, Some(ids))?;
+    Ok(out.accepted)
 }
 
 /// The readable report.

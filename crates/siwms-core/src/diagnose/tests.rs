@@ -484,7 +484,13 @@ fn injected_accel_lowpass_is_localised_in_the_accelerations_at_high_bands() {
     ));
     let d = diagnose(&case, &DiagnoseOptions::default()).unwrap();
     print_report(&d.report);
-    assert_eq!(d.report.status, "unexplained");
+    assert_eq!(d.report.status, "effect");
+    assert_eq!(d.report.effects[0].id, "accel_lowpass", "{:?}", d.report.candidates);
+    assert!(d.report.effects[0].heldout_shrink > 0.3, "{:?}", d.report.effects);
+    assert!(
+        d.report.gap_after.per_channel["az_body"].nrmse
+            < 0.8 * d.report.gap_before.per_channel["az_body"].nrmse
+    );
     let top = top_significant(&d.report);
     assert!(
         ["az_body", "ax_body"].contains(&top.channel.as_str()),
@@ -502,7 +508,14 @@ fn injected_brake_lag_is_localised_in_the_wheel_and_longitudinal_channels_while_
     ));
     let d = diagnose(&case, &DiagnoseOptions::default()).unwrap();
     print_report(&d.report);
-    assert_eq!(d.report.status, "unexplained");
+    assert_eq!(d.report.status, "effect");
+    let e = &d.report.effects[0];
+    assert_eq!(e.id, "brake_lag", "{:?}", d.report.candidates);
+    assert!(e.heldout_shrink > 0.7, "{e:?}");
+    // The library's first-order lag + dead time against the truth's (τs + 1)² + dead time:
+    // the total delay τ + d of the fit is close to the truth's 2τ + d = 48 ms.
+    let total = e.params["tau_s"] + e.params["dead_time_s"];
+    assert!((total - 0.048).abs() < 0.015, "{total}");
     let top = top_significant(&d.report);
     assert!(
         ["omega_wheel", "ax_body", "v_vehicle"].contains(&top.channel.as_str()),
