@@ -13,6 +13,7 @@ pub mod reader;
 pub mod replay;
 pub mod sensors;
 pub mod signal;
+pub mod sparse;
 pub mod truth;
 
 use std::collections::BTreeMap;
