@@ -9,6 +9,7 @@
 #![allow(clippy::needless_range_loop)] // parallel per-channel / per-sample arrays
 
 pub mod calibrate;
+pub mod orders;
 pub mod reader;
 pub mod replay;
 pub mod sensors;
