@@ -101,7 +101,9 @@ pub struct OrderEnergy {
     /// E_k = Σ r_k² over the valid samples (units of r², summed over samples, like
     /// [`super::signal::energy`]).
     pub energy: f64,
-    /// E_k / Σ r² over the same samples (0 when the residual is zero there).
+    /// E_k / Σ r² over the same samples (0 when the residual is zero there). r_k is a filtered
+    /// component, not an orthogonal projection, so the share can exceed 1 by the filter's
+    /// pass-band ripple and edge effects (≈ 0.1 % for a pure order-locked tone).
     pub share: f64,
     /// Envelope a_k(t) = |c_k(t)| (units of r) per sample; 0 on invalid samples.
     pub envelope: Vec<f64>,

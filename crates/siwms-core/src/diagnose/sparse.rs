@@ -547,10 +547,8 @@ fn stlsq_gram(gram: &Gram, lambda: f64, ridge: f64, max_iter: usize) -> GramFit 
         .map(|j| (gram.g[(j, j)] / gram.sw).max(0.0).sqrt())
         .collect();
     // Columns that are zero on these data cannot be estimated: never in the support.
-    let smax = s.iter().cloned().fold(0.0, f64::max);
-    let usable: Vec<usize> = (0..p)
-        .filter(|&j| s[j] > 1e-12 * smax.max(1e-300))
-        .collect();
+    // (Scale-free test: a column of tiny but real values, e.g. δ³ in m³, stays usable.)
+    let usable: Vec<usize> = (0..p).filter(|&j| s[j] > 0.0 && s[j].is_finite()).collect();
     let gs = DMatrix::from_fn(p, p, |i, j| {
         if s[i] > 0.0 && s[j] > 0.0 {
             gram.g[(i, j)] / (gram.sw * s[i] * s[j])
