@@ -1071,6 +1071,31 @@ mod tests {
     }
 
     #[test]
+    fn zero_weights_mask_a_corrupted_segment() {
+        let mut d = planted(&[41, 42, 43], 5.0);
+        for b in d.runs.iter_mut() {
+            let n = b.y.len();
+            let mut w = vec![1.0; n];
+            for i in 100..300 {
+                b.y[i] += 1e4;
+                w[i] = 0.0;
+            }
+            b.w = Some(w);
+        }
+        let cv = cross_validate(&d, &CvOptions::default()).unwrap();
+        assert_eq!(
+            cv.fit.support,
+            vec!["delta^3".to_string(), "tanh(delta_dot/0.01)".to_string()]
+        );
+        assert!(cv.r2_pooled > 0.95, "{}", cv.r2_pooled);
+        d.runs[0].w.as_mut().unwrap()[5] = -1.0;
+        assert!(matches!(
+            cross_validate(&d, &CvOptions::default()),
+            Err(Error::InvalidInput { .. })
+        ));
+    }
+
+    #[test]
     fn rank_deficiency_and_bad_input() {
         // Duplicated column: the ridge keeps the solve finite and the fit exact.
         let mut lib = library(&[signals(31), signals(32)]);
