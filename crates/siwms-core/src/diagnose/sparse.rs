@@ -161,8 +161,8 @@ fn check_finite(name: &str, x: &[f64]) -> Result<()> {
 /// Builds the candidate features of one run from its signals (pure; see [`LibrarySpec`]).
 ///
 /// Columns, in order: "1" (when `constant`), δ, δ², δ³, dz(δ, c)…, δ̇, δ̇|δ̇|, tanh(δ̇/ε)…,
-/// sin(kθ), cos(kθ)…, then per input u, u(t − d)…, δ·u. Errors on a missing signal, mismatched lengths, non-finite
-/// samples, a bad `dt`, ε ≤ 0, c < 0 or d < 0.
+/// sin(kθ), cos(kθ)…, then per input u, u(t − d)…, δ·u. Errors on a missing signal,
+/// mismatched lengths, non-finite samples, a bad `dt`, ε ≤ 0, c < 0 or d < 0.
 pub fn build_library(run: &RunSignals, spec: &LibrarySpec) -> Result<Vec<Feature>> {
     if !(run.dt.is_finite() && run.dt > 0.0) {
         return Err(invalid(
