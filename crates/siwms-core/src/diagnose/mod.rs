@@ -19,10 +19,12 @@ pub mod hypothesis {
     #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
     pub struct HypOptions {}
 }
+pub mod orders;
 pub mod reader;
 pub mod replay;
 pub mod sensors;
 pub mod signal;
+pub mod sparse;
 pub mod truth;
 
 use std::collections::BTreeMap;
