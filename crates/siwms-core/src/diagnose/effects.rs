@@ -130,7 +130,13 @@ pub struct Signature {
     pub discriminate: &'static str,
 }
 
-const fn pspec(name: &'static str, unit: &'static str, lo: f64, hi: f64, scale: Scale) -> ParamSpec {
+const fn pspec(
+    name: &'static str,
+    unit: &'static str,
+    lo: f64,
+    hi: f64,
+    scale: Scale,
+) -> ParamSpec {
     ParamSpec {
         name,
         unit,
@@ -426,8 +432,10 @@ pub struct PlantAddons {
     pub clearance: Option<(f64, f64)>,
     /// Imbalance m·e (kg·m) and phase (rad).
     pub imbalance: Option<(f64, f64)>,
-    /// UEMF negative stiffness per N·m of motor torque, N/m/(N·m), with the static bearing sag.
-    pub uemf: Option<(f64, f64)>,
+    /// UEMF negative stiffness per N·m of motor torque, N/m/(N·m), with the static bearing sag
+    /// and the cap on the negative stiffness (0.9 k_bear: beyond it the rotor would touch the
+    /// stator, which the replay cannot represent).
+    pub uemf: Option<(f64, f64, f64)>,
     /// Nominal c_sus (for the asymmetry), N·s/m.
     pub c_sus: f64,
 }
@@ -466,7 +474,7 @@ impl PlantAddons {
                 StaticEccentricity => {
                     a.imbalance = Some((e.get("m_e_kgm", run), e.get("phase_rad", run)))
                 }
-                Uemf => a.uemf = Some((e.get("k_u", run), sag)),
+                Uemf => a.uemf = Some((e.get("k_u", run), sag, 0.9 * k_bear)),
                 _ => {}
             }
         }
@@ -509,10 +517,10 @@ impl PlantAddons {
             f.rotor_x += a * c;
             f.rotor_z += a * s;
         }
-        if let Some((k_u, sag)) = self.uemf {
+        if let Some((k_u, sag, cap)) = self.uemf {
             // Pulls the rotor away from the stator's centre: + on the rotor, − on the stator,
             // i.e. a negative contribution to the bearing forces.
-            let k = k_u * t_motor.abs();
+            let k = (k_u * t_motor.abs()).min(cap);
             f.f_bv -= k * (dz - sag);
             f.f_bl -= k * dx;
         }
@@ -638,7 +646,11 @@ mod tests {
             }
             assert!(!e.signature().channels.is_empty());
             for c in e.signature().confused_with {
-                assert!(c.signature().confused_with.contains(&e), "{id} ↔ {}", c.id());
+                assert!(
+                    c.signature().confused_with.contains(&e),
+                    "{id} ↔ {}",
+                    c.id()
+                );
             }
         }
     }
@@ -711,7 +723,7 @@ mod tests {
     #[test]
     fn uemf_form_is_a_negative_stiffness_that_needs_current() {
         let a = PlantAddons {
-            uemf: Some((1e4, 0.0)),
+            uemf: Some((1e4, 0.0, 1e9)),
             ..Default::default()
         };
         let mut y = state();
@@ -724,7 +736,10 @@ mod tests {
     #[test]
     fn first_order_lag_step_response_and_dead_time() {
         let t: Vec<f64> = (0..1000).map(|i| i as f64 * 1e-3).collect();
-        let u: Vec<f64> = t.iter().map(|x| if *x >= 0.1 { 1.0 } else { 0.0 }).collect();
+        let u: Vec<f64> = t
+            .iter()
+            .map(|x| if *x >= 0.1 { 1.0 } else { 0.0 })
+            .collect();
         let y = lag_input(&t, &u, 0.02, 0.01);
         assert!(y[105] < 1e-12);
         // At dead + τ after the step: 1 − 1/e.

@@ -129,15 +129,7 @@ impl<'a> Fitter<'a> {
     /// Whitened residual of run `k` and its layout.
     fn run_resid(&self, k: usize, m: &Model) -> Result<(Vec<f64>, Layout)> {
         let run = &self.case.runs[k];
-        let a = analyse_run_with(
-            self.case,
-            run,
-            k,
-            &m.factors,
-            &m.effects,
-            self.opts,
-            None,
-        )?;
+        let a = analyse_run_with(self.case, run, k, &m.factors, &m.effects, self.opts, None)?;
         let mut out = Vec::new();
         let mut layout = Vec::new();
         for c in 0..7 {
@@ -448,8 +440,9 @@ impl Projector {
         } else {
             let nm = DMatrix::from_fn(m, old_cols.len(), |i, k| j[(i, old_cols[k])]);
             let ntn = nm.transpose() * &nm;
-            let ntn_inv = (ntn.clone() + DMatrix::identity(ntn.nrows(), ntn.ncols()) * 1e-9 * ntn.trace().max(1e-30))
-                .try_inverse()?;
+            let ntn_inv = (ntn.clone()
+                + DMatrix::identity(ntn.nrows(), ntn.ncols()) * 1e-9 * ntn.trace().max(1e-30))
+            .try_inverse()?;
             let coef = ntn_inv * (nm.transpose() * &e);
             e.clone() - nm * coef
         };
@@ -517,11 +510,15 @@ pub(crate) fn test_effects(
             }
             let mut best: Option<Screen> = None;
             for &g in id.screen_grid() {
+                // A strength at which the replay fails (diverges) scores nothing.
                 let (ev, e1) = if EffectValue::run_specs(id).is_empty() {
                     let ev = screen_value(id, g, n_runs, &[]);
                     let mut m = model.clone();
                     m.effects.push(ev.clone());
-                    (ev, sse(&fitter.resid(&m)?))
+                    match fitter.resid(&m) {
+                        Ok(r) => (ev, sse(&r)),
+                        Err(_) => continue,
+                    }
                 } else {
                     // Per-run phase: the best of four for each run.
                     let phases = [0.0, 0.5, 1.0, -0.5].map(|f| f * core::f64::consts::PI);
@@ -530,7 +527,9 @@ pub(crate) fn test_effects(
                         let ev = screen_value(id, g, n_runs, &vec![ph; n_runs]);
                         let mut m = model.clone();
                         m.effects.push(ev);
-                        let r = fitter.resid(&m)?;
+                        let Ok(r) = fitter.resid(&m) else {
+                            continue;
+                        };
                         for (k, (v, _)) in r.iter().enumerate() {
                             let e = super::signal::energy(v);
                             if e < best_k[k].0 {
@@ -614,13 +613,12 @@ pub(crate) fn test_effects(
                 .iter()
                 .map(|s| 1.0 / (s.prior_sigma * s.prior_sigma))
                 .collect();
-            let affected: Vec<usize> = s
-                .id
-                .signature()
-                .channels
-                .iter()
-                .filter_map(|c| super::sensors::output_index(c))
-                .collect();
+            let affected: Vec<usize> =
+                s.id.signature()
+                    .channels
+                    .iter()
+                    .filter_map(|c| super::sensors::output_index(c))
+                    .collect();
             let (mut ho_before, mut ho_after) = (0.0, 0.0);
             let (mut ho_before_all, mut ho_after_all) = (0.0, 0.0);
             let mut folds_improved = 0usize;
@@ -827,9 +825,10 @@ pub(crate) fn test_effects(
             }
             let entry = &mut tested[b].0;
             if !alts.is_empty() {
-                entry
-                    .confounded_with
-                    .extend(alts.iter().map(|a| format!("effect {a} explains nearly as much")));
+                entry.confounded_with.extend(
+                    alts.iter()
+                        .map(|a| format!("effect {a} explains nearly as much")),
+                );
             }
             if !alts.is_empty() || !entry.confounded_with.is_empty() {
                 entry.discriminate = Some(id_b.signature().discriminate.to_string());

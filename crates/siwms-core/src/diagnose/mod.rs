@@ -10,6 +10,7 @@
 
 pub mod calibrate;
 pub mod effects;
+pub mod fallback;
 #[cfg(feature = "calibrate")]
 pub mod hypothesis;
 #[cfg(not(feature = "calibrate"))]
@@ -388,6 +389,9 @@ pub struct Report {
     pub remaining: Vec<Localisation>,
     /// Screening score of every applicable effect (fraction of the residual energy removed).
     pub screening: BTreeMap<String, f64>,
+    /// Status `unexplained` only: the missing force of each equation of motion, by sparse
+    /// regression on state features (never a library effect).
+    pub fallback: Vec<fallback::EquationFit>,
     /// Case name.
     pub case: String,
     /// Bands used.
@@ -1080,21 +1084,29 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
                 analyse_run_with(case, run, k, &m.factors, &m.effects, opts, Some(&floors))
             })?;
             let g = gap_of(case, &after, opts, &floors, &bands);
-            remaining = g.gap_map.iter().filter(|c| c.significant).cloned().collect();
+            remaining = g
+                .gap_map
+                .iter()
+                .filter(|c| c.significant)
+                .cloned()
+                .collect();
             let cells = gap_map
                 .iter()
                 .filter(|c| c.significant)
                 .map(|c| {
-                    let a = g.gap_map.iter().find(|x| {
-                        x.channel == c.channel && x.band == c.band && x.phase == c.phase
-                    });
+                    let a = g
+                        .gap_map
+                        .iter()
+                        .find(|x| x.channel == c.channel && x.band == c.band && x.phase == c.phase);
                     CellShrink {
                         channel: c.channel.clone(),
                         band: c.band.clone(),
                         band_hz: c.band_hz,
                         phase: c.phase.clone(),
                         share_before: c.share,
-                        shrink: a.map_or(0.0, |a| 1.0 - a.ratio_to_noise / c.ratio_to_noise.max(1e-300)),
+                        shrink: a.map_or(0.0, |a| {
+                            1.0 - a.ratio_to_noise / c.ratio_to_noise.max(1e-300)
+                        }),
                     }
                 })
                 .collect();
@@ -1109,6 +1121,12 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         }
     }
     let _ = &mut screening;
+    // 5. Outside the library: which equation needs an extra force, and of what kind.
+    let fallback_fits = if status == "unexplained" && case.runs.len() >= 2 {
+        fallback::fallback(case, &analysed).unwrap_or_default()
+    } else {
+        vec![]
+    };
     let mut replay_info = BTreeMap::new();
     replay_info.insert("window_s".into(), opts.replay.window_s);
     replay_info.insert("dt".into(), opts.replay.dt);
@@ -1126,6 +1144,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         gap_before,
         remaining,
         screening,
+        fallback: fallback_fits,
         case: case.name.clone(),
         bands,
         noise_floor: floors,
@@ -1237,7 +1256,10 @@ pub fn markdown(r: &Report) -> String {
             r.calibration.inflation
         );
     }
-    let _ = writeln!(s, "## Effects (which unmodelled effect, how far the gap shrinks)\n");
+    let _ = writeln!(
+        s,
+        "## Effects (which unmodelled effect, how far the gap shrinks)\n"
+    );
     if r.candidates.is_empty() {
         let _ = writeln!(
             s,
@@ -1260,7 +1282,11 @@ pub fn markdown(r: &Report) -> String {
                 "| {} | {} | {} | {} | {:.3} | {:.3} | {:.1} | {:.4} | {:.0}/{:.0} |",
                 c.step.unwrap_or(0),
                 c.id,
-                if c.accepted == Some(true) { "**yes**" } else { "no" },
+                if c.accepted == Some(true) {
+                    "**yes**"
+                } else {
+                    "no"
+                },
                 params.join(", "),
                 c.heldout_shrink,
                 ev("heldout_shrink_all_channels"),
@@ -1271,7 +1297,11 @@ pub fn markdown(r: &Report) -> String {
             );
         }
         s.push('\n');
-        for c in r.candidates.iter().filter(|c| !c.confounded_with.is_empty()) {
+        for c in r
+            .candidates
+            .iter()
+            .filter(|c| !c.confounded_with.is_empty())
+        {
             let _ = writeln!(
                 s,
                 "- `{}`: confounded — {}{}",
@@ -1304,6 +1334,36 @@ pub fn markdown(r: &Report) -> String {
                 s,
                 "| {} | {} | {} | {:.3} | {:.3} |",
                 c.channel, c.band, c.phase, c.share_before, c.shrink
+            );
+        }
+        s.push('\n');
+    }
+    if !r.fallback.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Outside the library: the missing force per equation (sparse regression, leave-one-run-out)\n\n| equation | from | RMS | held-out R² | worst fold R² | validated | terms |\n|---|---|---|---|---|---|---|"
+        );
+        for f in &r.fallback {
+            let terms: Vec<String> = f
+                .terms
+                .iter()
+                .zip(&f.coefficients)
+                .map(|(t, c)| format!("{c:.3e}·{t}"))
+                .collect();
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.3e} | {:.3} | {:.3} | {} | {} |",
+                f.equation,
+                f.channel,
+                f.rms,
+                f.r2_heldout,
+                f.min_fold_r2,
+                f.validated,
+                if terms.is_empty() {
+                    "–".into()
+                } else {
+                    terms.join(" + ")
+                }
             );
         }
         s.push('\n');

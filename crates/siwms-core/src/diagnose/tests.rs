@@ -485,8 +485,16 @@ fn injected_accel_lowpass_is_localised_in_the_accelerations_at_high_bands() {
     let d = diagnose(&case, &DiagnoseOptions::default()).unwrap();
     print_report(&d.report);
     assert_eq!(d.report.status, "effect");
-    assert_eq!(d.report.effects[0].id, "accel_lowpass", "{:?}", d.report.candidates);
-    assert!(d.report.effects[0].heldout_shrink > 0.3, "{:?}", d.report.effects);
+    assert_eq!(
+        d.report.effects[0].id, "accel_lowpass",
+        "{:?}",
+        d.report.candidates
+    );
+    assert!(
+        d.report.effects[0].heldout_shrink > 0.3,
+        "{:?}",
+        d.report.effects
+    );
     assert!(
         d.report.gap_after.per_channel["az_body"].nrmse
             < 0.8 * d.report.gap_before.per_channel["az_body"].nrmse
