@@ -309,8 +309,12 @@ pub struct CalibratedParam {
     pub nominal: f64,
     /// Estimate.
     pub estimate: f64,
-    /// 1σ of the estimate (same unit).
+    /// 1σ of the estimate (same unit): noise and model-form parts in quadrature.
     pub sigma: f64,
+    /// Noise part of σ (Gauss–Newton covariance, inflated for correlated residuals).
+    pub sigma_noise: f64,
+    /// Model-form part of σ: the shift of the estimate under a numerically refined model.
+    pub sigma_model: f64,
 }
 
 /// Calibration summary.
@@ -777,23 +781,88 @@ fn map_runs<T: Send>(
 // by the amplification of reset errors by the open-loop wheel dynamics, not by the parameters.
 const CAL_CHANNELS: [&str; 4] = ["az_body", "ax_body", "Fz_tire", "z_susp"];
 
+/// The calibration, its training runs, and the model-form part of the uncertainty of each
+/// log-factor (see [`model_form_shift`]).
+type Calibration = (CalResult, Vec<String>, Vec<f64>);
+
 fn run_calibration(
     case: &Case,
     opts: &DiagnoseOptions,
     floors: &BTreeMap<String, NoiseFloor>,
-) -> Result<Option<(CalResult, Vec<String>)>> {
+) -> Result<Option<Calibration>> {
     if opts.calibrate.is_empty() || case.runs.is_empty() {
         return Ok(None);
     }
+    let f = cal_residuals(case, opts, floors);
+    let res = calibrate::calibrate(&f, opts.calibrate.len(), &opts.cal)?;
+    let shift = model_form_shift(case, opts, floors, &res).unwrap_or_else(|_| vec![0.0; res.theta.len()]);
+    Ok(Some((
+        res,
+        case.runs.iter().map(|r| r.id.clone()).collect(),
+        shift,
+    )))
+}
+
+/// The model-form part of the calibration uncertainty: how far the estimate would move if the
+/// diagnosed model were numerically refined (half the step, twice the tyre elements), by one
+/// Gauss–Newton step from the optimum, Δθ = −(JᵀJ + P)⁻¹ Jᵀ (r_fine − r). Added in quadrature
+/// to the noise σ: a structural bias the noise σ cannot see (docs/diagnosis.md §4).
+#[cfg(feature = "calibrate")]
+fn model_form_shift(
+    case: &Case,
+    opts: &DiagnoseOptions,
+    floors: &BTreeMap<String, NoiseFloor>,
+    res: &CalResult,
+) -> Result<Vec<f64>> {
+    let mut fine = case.clone();
+    fine.config.tire.n_tr = (fine.config.tire.n_tr * 2.0).min(400.0);
+    let mut o2 = opts.clone();
+    o2.replay.dt = opts.replay.dt / 2.0;
+    let r_fine = cal_residuals(&fine, &o2, floors)(&res.theta)?;
+    let j = &res.jacobian;
+    if r_fine.len() != res.residual.len() || j.nrows() != r_fine.len() {
+        return Ok(vec![0.0; res.theta.len()]);
+    }
+    let d = nalgebra::DVector::from_iterator(
+        r_fine.len(),
+        r_fine.iter().zip(&res.residual).map(|(a, b)| a - b),
+    );
+    let mut h = j.transpose() * j;
+    for k in 0..h.nrows() {
+        h[(k, k)] += 1.0 / (opts.cal.prior_sigma * opts.cal.prior_sigma);
+    }
+    let g = j.transpose() * d;
+    Ok(match h.try_inverse() {
+        Some(inv) => (-(inv * g)).iter().map(|v| v.abs()).collect(),
+        None => vec![0.0; res.theta.len()],
+    })
+}
+
+#[cfg(not(feature = "calibrate"))]
+fn model_form_shift(
+    _case: &Case,
+    _opts: &DiagnoseOptions,
+    _floors: &BTreeMap<String, NoiseFloor>,
+    res: &CalResult,
+) -> Result<Vec<f64>> {
+    Ok(vec![0.0; res.theta.len()])
+}
+
+/// The whitened residual function of the nominal calibration.
+fn cal_residuals<'a>(
+    case: &'a Case,
+    opts: &'a DiagnoseOptions,
+    floors: &'a BTreeMap<String, NoiseFloor>,
+) -> impl Fn(&[f64]) -> Result<Vec<f64>> + Sync + 'a {
     let params = opts.calibrate.clone();
     let training: Vec<RunData> = case.runs.clone();
-    let sigma = |ch: &str, x: &[f64]| {
+    let sigma = move |ch: &str, x: &[f64]| {
         let floor = floors.get(ch).map_or(0.0, |f| f.rms);
         let sd =
             (energy(&x.iter().map(|v| v - mean(x)).collect::<Vec<_>>()) / x.len() as f64).sqrt();
         floor.max(1e-3 * sd).max(1e-12)
     };
-    let f = |theta: &[f64]| -> Result<Vec<f64>> {
+    let f = move |theta: &[f64]| -> Result<Vec<f64>> {
         let factors: Vec<(CalParam, f64)> = params
             .iter()
             .zip(theta)
@@ -813,8 +882,7 @@ fn run_calibration(
         })?;
         Ok(parts.concat())
     };
-    let res = calibrate::calibrate(&f, params.len(), &opts.cal)?;
-    Ok(Some((res, training.iter().map(|r| r.id.clone()).collect())))
+    f
 }
 
 /// The gap map and the per-channel fit of a set of analysed runs.
@@ -1010,7 +1078,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     // 1. Nominal calibration.
     let cal = run_calibration(case, opts, &floors)?;
     let factors: Vec<(CalParam, f64)> = match &cal {
-        Some((r, _)) => opts
+        Some((r, _, _)) => opts
             .calibrate
             .iter()
             .copied()
@@ -1019,14 +1087,18 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         None => vec![],
     };
     let mut calibration = CalibrationReport::default();
-    if let Some((r, training)) = &cal {
+    if let Some((r, training, shift)) = &cal {
         for (k, p) in opts.calibrate.iter().enumerate() {
             let nominal = p.nominal(&case.config);
+            let est = nominal * r.factors[k];
+            let s_model = shift.get(k).copied().unwrap_or(0.0);
             calibration.params.push(CalibratedParam {
                 key: p.key().into(),
                 nominal,
-                estimate: nominal * r.factors[k],
-                sigma: nominal * r.factors[k] * r.sigma_log[k],
+                estimate: est,
+                sigma: est * r.sigma_log[k].hypot(s_model),
+                sigma_noise: est * r.sigma_log[k],
+                sigma_model: est * s_model,
             });
         }
         calibration.correlation = r.correlation.clone();
@@ -1182,7 +1254,7 @@ pub fn oracle(
     }
     let cal = run_calibration(case, opts, &floors)?;
     let factors: Vec<(CalParam, f64)> = match &cal {
-        Some((r, _)) => opts
+        Some((r, _, _)) => opts
             .calibrate
             .iter()
             .copied()
