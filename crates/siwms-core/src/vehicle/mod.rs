@@ -235,6 +235,9 @@ pub struct Motor {
     pub l_g: f64,
     /// Keep the static bearing sag in ε_z.
     pub include_static_sag: bool,
+    /// Factor on the UEMF F_uz, F_ux (dimensionless, default 1.0: the paper's force; the case
+    /// generator's truth effect `uemf` scales it up to make it visible).
+    pub uemf_scale: f64,
 }
 
 /// The assembled model: parameters resolved to numbers, the road, and the friction law.
@@ -286,6 +289,7 @@ impl<'r> Plant<'r> {
                 delta: cfg.motor.params.delta,
                 l_g: cfg.motor.params.l_g,
                 include_static_sag: cfg.motor.include_static_sag,
+                uemf_scale: 1.0,
             }),
         };
         Ok(Self {
@@ -422,8 +426,8 @@ impl<'r> Plant<'r> {
                             .unwrap_or_default()
                     }
                 };
-                f_uz = f.z_n;
-                f_ux = f.x_n;
+                f_uz = f.z_n * m.uemf_scale;
+                f_ux = f.x_n * m.uemf_scale;
                 eps_z
             }
             None => {
