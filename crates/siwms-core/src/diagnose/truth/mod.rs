@@ -1,0 +1,1123 @@
+//! # The "reality" of synthetic cases: case generator and injectable truth effects
+//!
+//! Kept apart from the diagnosis: nothing here is used to diagnose. The generator runs the
+//! simulator as a stand-in for a test vehicle, deliberately *not* the diagnosed model (no
+//! inverse crime): a finer fixed step (RK4, `truth_dt`, default 5 µs, against the diagnosis'
+//! 0.1 ms), twice the tyre elements (N_tr = 40 against 20), perturbed parameters, the closed-loop
+//! ABS (its command is recorded as `T_brake_cmd`), the SRM (its torque recorded as `T_motor`)
+//! and a sensor chain (bandwidth, noise).
+//!
+//! ## Truth effects (`[effects]`, any combination, [`effects`] has the forms and their tests)
+//!
+//! Each is written here independently of the diagnosis' effect library (`diagnose::effects`)
+//! and deliberately in a *different functional form*, so that a benchmark does not fit the
+//! generator's own equations back:
+//!
+//! | id | truth form | differs from a simple library form by |
+//! |---|---|---|
+//! | `accel_lowpass { fc_hz, zeta }` | 2nd-order low-pass on az_body, ax_body on the fine step | order/damping of the filter |
+//! | `brake_lag { tau_s, dead_time_s }` | dead time then 1/(τs + 1)² on the applied caliper torque | two stages, not one |
+//! | `susp_friction { f_c_n, f_s_n, v_s_mps, sigma0, sigma1 }` | LuGre bristle model with Stribeck curve, added to F_sus | presliding spring σ0, Stribeck peak, bristle damping (not a tanh Coulomb law) |
+//! | `damper_asymmetry { ratio, v_knee_mps }` | c_r/c_c = ratio, mean c_sus, tanh blend over 0.02 m/s, digressive (slope ½) beyond the knee | knee and smooth blend (not a bilinear damper) |
+//! | `bearing_clearance { clearance_m, k_h }` | Hertzian k_h max(\|δ\| − c, 0)^1.5 along the 2-D rotor−stator δ replacing k_bear δ (secant = k_bear at the static load) | exponent 1.5, radial coupling of x and z |
+//! | `static_eccentricity { m_e_kgm, second_harmonic, phase_rad }` | rotating force m_e ω² on the rotor (x, z) with a 2× out-of-round term | 2nd harmonic |
+//! | `road_enveloping { length_m }` | the plant rolls on the road smoothed by a Hann (cos²) window of length L (the case's road file stays raw) | window shape (not a moving average / first-order filter) |
+//! | `wheel_speed_quantization { teeth, latency_s }` | tone-ring period measurement from tooth edges of θ_mr (interpolated on the fine step), held, published `latency_s` late | edge timing on the true angle, not a resampling of ω |
+//! | `uemf { scale }` | the full SRM UEMF (Eqs 8–10) × scale on motor_on runs; **without it the reality has no UEMF** | it is the nominal model's own UEMF, scaled |
+//! | `progressive_spring { k3_n_per_m3 }` | extra F_sus = k3 δ³ from the static deflection | not in the library ("unexplained") |
+//! | `brake_torque_ripple { amplitude, order }` | applied caliper torque × (1 + a sin(order θ_mr)) | not in the library ("unexplained") |
+//!
+//! Plant-level effects enter through [`Plant::evaluate_extra`]; the stateful ones (LuGre bristle
+//! deflection, brake-lag line, tone-ring edges) are advanced once per fine step in
+//! `after_step` (zero-order hold over the step), from the start of the 0.5 s pre-roll so they
+//! are settled at t = 0. The sensor stage (low-pass filters, tone ring) also runs through the
+//! pre-roll.
+//!
+//! ## Effect strength
+//!
+//! With any effect configured, [`generate`] simulates every run a second time without effects
+//! (same seeds, no noise) and reports in [`GeneratedCase::strength_by_channel`] the RMS of the
+//! noise-free difference over all runs (common samples; z_susp with each series' mean removed)
+//! divided by the channel's declared `noise_rms`.
+
+pub mod effects;
+
+use std::collections::BTreeMap;
+
+use core::ops::ControlFlow;
+
+use serde::Deserialize;
+
+pub use effects::{
+    envelop_road, hann_gain, AccelLowpass, BearingClearance, BearingHertz, BrakeLag,
+    BrakeTorqueRipple, DamperAsymmetry, Effects, LagLine, LuGre, ProgressiveSpring, RoadEnveloping,
+    SecondOrderLowpass, StaticEccentricity, SuspFriction, ToneRing, Uemf, WheelSpeedQuantization,
+};
+
+use super::reader::SensorSpec;
+use super::sensors::{Gaussian, OUTPUTS};
+use super::signal::FirstOrder;
+use crate::integrate::{self, Direction, Event, Method, OdeSystem, StepView};
+use crate::params::{Config, MotorMode, RoadClass};
+use crate::road::{RoadProfile, Surface};
+use crate::simulate::build_road;
+use crate::vehicle::{idx, ExtraForces, Phase, Plant, PlantSystem, Signals, N};
+use crate::{Error, Result};
+
+/// The plant-level effects of a run, resolved against its plant (no state).
+#[derive(Debug, Clone, Copy)]
+struct TruthForces {
+    damper: Option<DamperAsymmetry>,
+    c_sus: f64,
+    bearing: Option<BearingHertz>,
+    k_bear: f64,
+    ecc: Option<StaticEccentricity>,
+    spring: Option<ProgressiveSpring>,
+    delta0: f64,
+    ripple: Option<BrakeTorqueRipple>,
+    lagged: bool,
+}
+
+impl TruthForces {
+    fn new(eff: &Effects, plant: &Plant<'_>, y0: &[f64; N]) -> Result<Self> {
+        let v = &plant.vehicle;
+        let bearing = match &eff.bearing_clearance {
+            Some(p) => Some(BearingHertz::resolve(p, v.k_bear, (v.m_s + v.m_ms) * v.g)?),
+            None => None,
+        };
+        Ok(Self {
+            damper: eff.damper_asymmetry,
+            c_sus: v.c_sus,
+            bearing,
+            k_bear: v.k_bear,
+            ecc: eff.static_eccentricity,
+            spring: eff.progressive_spring,
+            delta0: y0[idx::Z_MS] - y0[idx::Z_S],
+            ripple: eff.brake_torque_ripple,
+            lagged: eff.brake_lag.is_some(),
+        })
+    }
+
+    /// The extra forces at the state `y` with the held bristle state `lugre`.
+    #[inline]
+    fn extra(&self, y: &[f64; N], lugre: Option<&LuGre>) -> ExtraForces {
+        use idx::*;
+        let mut e = ExtraForces::ZERO;
+        let v = y[Z_MS + VEL] - y[Z_S + VEL];
+        if let Some(l) = lugre {
+            e.f_sus += l.force(v);
+        }
+        if let Some(d) = &self.damper {
+            e.f_sus += d.force(self.c_sus, v) - self.c_sus * v;
+        }
+        if let Some(s) = &self.spring {
+            e.f_sus += s.force(y[Z_MS] - y[Z_S] - self.delta0);
+        }
+        if let Some(b) = &self.bearing {
+            let (dx, dz) = (y[X_MR] - y[X_MS], y[Z_MR] - y[Z_MS]);
+            let (fx, fz) = b.force(dx, dz);
+            e.f_bv += fz - self.k_bear * dz;
+            e.f_bl += fx - self.k_bear * dx;
+        }
+        if let Some(p) = &self.ecc {
+            let (fx, fz) = p.force(y[TH_MR], y[TH_MR + VEL]);
+            e.rotor_x += fx;
+            e.rotor_z += fz;
+        }
+        e
+    }
+}
+
+/// The discrete (zero-order-hold) states of the truth effects, carried across phases.
+#[derive(Debug, Clone)]
+struct Held {
+    lugre: Option<LuGre>,
+    line: Option<LagLine>,
+    /// Output of the brake-lag line, N·m.
+    applied: f64,
+}
+
+impl Held {
+    fn new(eff: &Effects, dt: f64) -> Self {
+        Self {
+            lugre: eff.susp_friction.as_ref().map(LuGre::new),
+            line: eff.brake_lag.as_ref().map(|p| LagLine::new(p, dt)),
+            applied: 0.0,
+        }
+    }
+}
+
+/// The reality in one phase: the plant with the SRM choppers ([`PlantSystem`]), every
+/// configured truth effect, and the sensor stage (recording happens in `after_step`).
+struct TruthSystem<'p, 'r, 'f> {
+    inner: PlantSystem<'p, 'r>,
+    forces: &'f TruthForces,
+    held: Held,
+    rec: Recorder,
+    dt: f64,
+    /// Steps ending at or after this time are not recorded (the brake-onset sample belongs to
+    /// the braking phase), s.
+    rec_until: f64,
+}
+
+impl<'p, 'r, 'f> TruthSystem<'p, 'r, 'f> {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        plant: &'p Plant<'r>,
+        forces: &'f TruthForces,
+        phase: Phase,
+        y: &[f64; N],
+        held: Held,
+        rec: Recorder,
+        dt: f64,
+        rec_until: f64,
+    ) -> Self {
+        Self {
+            inner: PlantSystem::new(plant, phase, y),
+            forces,
+            held,
+            rec,
+            dt,
+            rec_until,
+        }
+    }
+
+    /// ẏ at (t, y) with the held states; returns the signals and the ABS command (N·m, 0
+    /// outside braking). Allocation-free.
+    #[inline]
+    fn eval(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]) -> (Signals, f64) {
+        let p = self.inner.plant;
+        let u = &self.inner.u;
+        let ex = self.forces.extra(y, self.held.lugre.as_ref());
+        match self.inner.phase {
+            Phase::Braking if self.forces.lagged || self.forces.ripple.is_some() => {
+                let s = p.evaluate_extra(Phase::Braking, t, y, u, &ex, dy);
+                let keep = [dy[idx::PID_I], dy[idx::PID_DF], dy[idx::T_HYD]];
+                let base = if self.forces.lagged {
+                    self.held.applied
+                } else {
+                    s.t_cal
+                };
+                let f = self.forces.ripple.map_or(1.0, |r| r.factor(y[idx::TH_MR]));
+                let ph = Phase::Prescribed {
+                    t_cal: base * f,
+                    t_rotor: 0.0,
+                };
+                let sg = p.evaluate_extra(ph, t, y, u, &ex, dy);
+                dy[idx::PID_I] = keep[0];
+                dy[idx::PID_DF] = keep[1];
+                dy[idx::T_HYD] = keep[2];
+                (sg, s.t_cal)
+            }
+            Phase::Braking => {
+                let s = p.evaluate_extra(Phase::Braking, t, y, u, &ex, dy);
+                (s, s.t_cal)
+            }
+            ph => (p.evaluate_extra(ph, t, y, u, &ex, dy), 0.0),
+        }
+    }
+
+    /// Pushes the ABS command of the state at `t` into the brake-lag line.
+    fn push_command(&mut self, t: f64, y: &[f64; N]) {
+        if let (Some(line), Phase::Braking) = (&mut self.held.line, self.inner.phase) {
+            let ex = self.forces.extra(y, self.held.lugre.as_ref());
+            let mut d = [0.0; N];
+            let s =
+                self.inner
+                    .plant
+                    .evaluate_extra(Phase::Braking, t, y, &self.inner.u, &ex, &mut d);
+            self.held.applied = line.step(s.t_cal);
+        }
+    }
+
+    /// Feeds the sensor stage with the state at `t` (records a row on the output grid).
+    fn record(&mut self, t: f64, y: &[f64; N]) {
+        if t > self.rec_until - 0.5 * self.dt {
+            return;
+        }
+        let mut dy = [0.0; N];
+        let (s, cmd) = self.eval(t, y, &mut dy);
+        self.rec.on(t, y, &dy, &s, cmd);
+    }
+}
+
+impl OdeSystem<N> for TruthSystem<'_, '_, '_> {
+    #[inline]
+    fn rhs(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+        self.eval(t, y, dy);
+    }
+
+    fn after_step(&mut self, t: f64, y: &mut [f64; N]) -> bool {
+        let changed = self.inner.after_step(t, y);
+        if let Some(l) = &mut self.held.lugre {
+            l.step(y[idx::Z_MS + idx::VEL] - y[idx::Z_S + idx::VEL], self.dt);
+        }
+        self.push_command(t, y);
+        self.record(t, y);
+        changed || self.held.lugre.is_some() || self.held.line.is_some()
+    }
+}
+
+/// One run of the generator.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GenRun {
+    /// Run id (the CSV is `<id>.csv`).
+    pub id: String,
+    /// `abs_braking`, `constant_speed` or `coast_down`.
+    #[serde(default = "default_manoeuvre")]
+    pub manoeuvre: String,
+    /// Initial speed, km/h.
+    pub v0_kmh: f64,
+    /// Table 1 surface.
+    #[serde(default)]
+    pub surface: Surface,
+    /// Road class (`flat`, `A`..`H`).
+    #[serde(default = "default_class")]
+    pub road_class: String,
+    /// Road seed.
+    #[serde(default = "default_seed")]
+    pub road_seed: u64,
+    /// Powered motor during braking.
+    #[serde(default)]
+    pub motor_on: bool,
+    /// Duration after the cruise for constant_speed / coast_down, s.
+    #[serde(default = "default_duration")]
+    pub duration_s: f64,
+    /// Noise seed offset (repeats differ in noise).
+    #[serde(default)]
+    pub noise_seed: u64,
+}
+
+fn default_manoeuvre() -> String {
+    "abs_braking".into()
+}
+fn default_class() -> String {
+    "B".into()
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_duration() -> f64 {
+    1.0
+}
+
+/// Generator configuration (the TOML read by `siwms-cli make-case`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GenConfig {
+    /// Case name.
+    #[serde(default)]
+    pub name: String,
+    /// Master seed of the noise.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Output sample rate, Hz.
+    #[serde(default = "default_rate")]
+    pub sample_rate_hz: f64,
+    /// Cruise (brakes off) recorded before brake onset, s.
+    #[serde(default = "default_cruise")]
+    pub t_cruise: f64,
+    /// Fixed RK4 step of the reality, s.
+    #[serde(default = "default_truth_dt")]
+    pub truth_dt: f64,
+    /// Radial tyre elements of the reality.
+    #[serde(default = "default_ntr")]
+    pub truth_n_tr: f64,
+    /// Parameter factors on the nominal values of the reality: keys `vehicle.*` / `tire.*`
+    /// (or bare vehicle names such as `m_s`), and `mu_scale` on the friction c1.
+    #[serde(default)]
+    pub perturb: toml::Table,
+    /// Sensors (`noise_rms`, `bandwidth_hz`) by channel; written to case.toml.
+    #[serde(default)]
+    pub sensors: toml::Table,
+    /// Injected effects.
+    #[serde(default)]
+    pub effects: Effects,
+    /// Runs.
+    pub run: Vec<GenRun>,
+}
+
+fn default_rate() -> f64 {
+    1000.0
+}
+fn default_cruise() -> f64 {
+    0.3
+}
+fn default_truth_dt() -> f64 {
+    5e-6
+}
+fn default_ntr() -> f64 {
+    40.0
+}
+
+impl GenConfig {
+    /// Parses the TOML of a generator configuration.
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        toml::from_str(text).map_err(|e| {
+            let (line, column) = e
+                .span()
+                .map(|s| super::reader::line_col(text, s.start))
+                .unwrap_or((0, 0));
+            Error::Parse {
+                source_name: "make-case config".into(),
+                line,
+                column,
+                message: e.message().to_string(),
+            }
+        })
+    }
+
+    /// The perturbed parameters of the reality as (key, value) with `mu_scale` last.
+    pub fn truth_params(&self) -> Result<TruthParams> {
+        let mut cfg = Config::default();
+        let mut mu_scale = 1.0;
+        let mut out = Vec::new();
+        for (k, v) in &self.perturb {
+            let f = v
+                .as_float()
+                .or(v.as_integer().map(|i| i as f64))
+                .ok_or_else(|| Error::InvalidConfig {
+                    key: format!("perturb.{k}"),
+                    message: "must be a number (a factor on the nominal value)".into(),
+                })?;
+            if k == "mu_scale" {
+                mu_scale = f;
+                out.push((k.clone(), f));
+                continue;
+            }
+            let key = if k.contains('.') {
+                k.clone()
+            } else {
+                format!("vehicle.{k}")
+            };
+            let nominal = cfg.get(&key).ok_or_else(|| Error::UnknownKey {
+                key: format!("perturb.{k}"),
+                suggestion: String::new(),
+            })?;
+            cfg.set(&key, &(nominal * f).to_string())?;
+            out.push((key, nominal * f));
+        }
+        cfg.tire.n_tr = self.truth_n_tr;
+        Ok((cfg, mu_scale, out))
+    }
+}
+
+/// The reality's configuration, its friction scale and the perturbed (key, value) list.
+pub type TruthParams = (Config, f64, Vec<(String, f64)>);
+
+/// The files of a generated case: (name, contents), case.toml first.
+#[derive(Debug, Clone)]
+pub struct GeneratedCase {
+    /// Files.
+    pub files: Vec<(String, String)>,
+    /// The reality's perturbed parameters (key, value), for tests.
+    pub truth: Vec<(String, f64)>,
+    /// RMS of the noise-free effect signal (with-effect minus without-effect truth, same seeds,
+    /// no noise) over all runs, divided by the channel's declared noise_rms, by channel
+    /// (channels with noise_rms = 0 or absent skipped; z_susp compared after removing each
+    /// series' mean). Dimensionless. Empty when strength was not computed.
+    pub strength_by_channel: BTreeMap<String, f64>,
+    /// Max over channels of strength_by_channel (0 for no effect).
+    pub strength: f64,
+}
+
+/// Columns of a recorded row: t, the seven [`OUTPUTS`], T_brake_cmd, T_motor.
+type Row = [f64; 10];
+
+/// The sensor stage: deterministic part only (bandwidth, accelerometer low-pass, tone ring);
+/// the noise is added when the CSV is written.
+struct Recorder {
+    dt_out: f64,
+    k: u64,
+    fine_dt: f64,
+    bw: [Option<FirstOrder>; 7],
+    lp: [Option<SecondOrderLowpass>; 2],
+    ring: Option<ToneRing>,
+    z_offset: f64,
+    rows: Vec<Row>,
+    x_t0: Option<f64>,
+}
+
+impl Recorder {
+    fn make(gen: &GenConfig, eff: &Effects, fine_dt: f64) -> Self {
+        let mut bw = [None; 7];
+        for (i, name) in OUTPUTS.iter().enumerate() {
+            let s = sensor_spec(&gen.sensors, name);
+            bw[i] = s
+                .bandwidth_hz
+                .filter(|b| *b > 0.0)
+                .map(|b| FirstOrder::new(b, fine_dt));
+        }
+        let lp = match &eff.accel_lowpass {
+            Some(p) => [
+                Some(SecondOrderLowpass::new(p)),
+                Some(SecondOrderLowpass::new(p)),
+            ],
+            None => [None, None],
+        };
+        Self {
+            dt_out: 1.0 / gen.sample_rate_hz,
+            k: 0,
+            fine_dt,
+            bw,
+            lp,
+            ring: eff.wheel_speed_quantization.as_ref().map(ToneRing::new),
+            z_offset: 0.012,
+            rows: Vec::new(),
+            x_t0: None,
+        }
+    }
+
+    /// One fine step of the sensors at the state `y` (with ẏ `dy`, signals `s`, ABS command
+    /// `cmd`); a row is recorded when `t` is on the output grid (t ≥ 0).
+    fn on(&mut self, t: f64, y: &[f64; N], dy: &[f64; N], s: &Signals, cmd: f64) {
+        let omega = y[idx::TH_MR + idx::VEL];
+        let omega_meas = match &mut self.ring {
+            Some(r) => r.step(t, y[idx::TH_MR], omega),
+            None => omega,
+        };
+        let raw = [
+            y[idx::X_S + idx::VEL],
+            omega_meas,
+            dy[idx::Z_S + idx::VEL],
+            dy[idx::X_S + idx::VEL],
+            s.f_cz,
+            y[idx::Z_MS] - y[idx::Z_S] + self.z_offset,
+            dy[idx::Z_MS + idx::VEL],
+        ];
+        let mut v = [0.0; 7];
+        for i in 0..7 {
+            let mut x = raw[i];
+            if (2..4).contains(&i) {
+                if let Some(f) = &mut self.lp[i - 2] {
+                    x = f.step(x, self.fine_dt);
+                }
+            }
+            if let Some(f) = &mut self.bw[i] {
+                x = f.step(x);
+            }
+            v[i] = x;
+        }
+        let t_next = self.k as f64 * self.dt_out;
+        if (t - t_next).abs() <= 0.5 * self.fine_dt {
+            if self.x_t0.is_none() {
+                self.x_t0 = Some(y[idx::X_T]);
+            }
+            let mut row = [0.0; 10];
+            row[0] = t_next;
+            row[1..8].copy_from_slice(&v);
+            // T_brake_cmd then T_motor (positive when braking).
+            row[8] = cmd;
+            row[9] = -s.t_iwm;
+            self.rows.push(row);
+            self.k += 1;
+        }
+    }
+}
+
+/// The declared spec of a channel in a `[sensors]` table.
+pub fn sensor_spec(t: &toml::Table, name: &str) -> SensorSpec {
+    let mut s = SensorSpec::default();
+    if let Some(tab) = t.get(name).and_then(|v| v.as_table()) {
+        let num = |k: &str| {
+            tab.get(k)
+                .and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+        };
+        s.noise_rms = num("noise_rms");
+        s.bandwidth_hz = num("bandwidth_hz");
+        s.teeth = num("teeth").map(|x| x as u32);
+    }
+    s
+}
+
+/// Generates the case of `gen`, with the effect strength (every run is simulated twice when
+/// an effect is configured).
+pub fn generate(gen: &GenConfig) -> Result<GeneratedCase> {
+    generate_with(gen, true)
+}
+
+/// Generates the case of `gen`; with `compute_strength` false the no-effect reference runs are
+/// skipped and the strength fields are left empty / 0 (the files are the same).
+pub fn generate_with(gen: &GenConfig, compute_strength: bool) -> Result<GeneratedCase> {
+    let (base, mu_scale, truth) = gen.truth_params()?;
+    if gen.run.is_empty() {
+        return Err(Error::InvalidConfig {
+            key: "run".into(),
+            message: "the generator needs at least one [[run]]".into(),
+        });
+    }
+    if !(gen.truth_dt.is_finite() && gen.truth_dt > 0.0 && gen.truth_dt <= 1e-3) {
+        return Err(Error::InvalidConfig {
+            key: "truth_dt".into(),
+            message: format!("{} s must be in (0, 1e-3]", gen.truth_dt),
+        });
+    }
+    if !(gen.sample_rate_hz.is_finite()
+        && gen.sample_rate_hz > 0.0
+        && gen.sample_rate_hz * gen.truth_dt <= 1.0)
+    {
+        return Err(Error::InvalidConfig {
+            key: "sample_rate_hz".into(),
+            message: format!(
+                "{} Hz must be positive and at most 1/truth_dt",
+                gen.sample_rate_hz
+            ),
+        });
+    }
+    gen.effects.validate(gen.truth_dt)?;
+    let noise: [f64; 7] = core::array::from_fn(|i| {
+        sensor_spec(&gen.sensors, OUTPUTS[i])
+            .noise_rms
+            .unwrap_or(0.0)
+    });
+    let with_strength = compute_strength && gen.effects.any();
+    let mut acc = [(0.0f64, 0usize); 7];
+    let mut files = Vec::new();
+    let mut case = String::new();
+    case.push_str("format = \"siwms-measurement/1\"\n");
+    case.push_str(&format!("name = {:?}\n\n[sensors]\n", gen.name));
+    case.push_str(&format!("sample_rate_hz = {}\n", gen.sample_rate_hz));
+    for (k, v) in &gen.sensors {
+        if let Some(t) = v.as_table() {
+            let items: Vec<String> = t.iter().map(|(a, b)| format!("{a} = {b}")).collect();
+            case.push_str(&format!("{k} = {{ {} }}\n", items.join(", ")));
+        }
+    }
+    for (k, run) in gen.run.iter().enumerate() {
+        let seed = gen
+            .seed
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(1 + k as u64 + 1000 * run.noise_seed);
+        let out = simulate_run(gen, &gen.effects, &base, mu_scale, run)?;
+        if with_strength {
+            let null = simulate_run(gen, &Effects::default(), &base, mu_scale, run)?;
+            accumulate_strength(&mut acc, &out.rows, &null.rows, &noise);
+        }
+        let csv = write_csv(&out.rows, &noise, seed);
+        let file = format!("{}.csv", run.id);
+        case.push_str(&format!(
+            "\n[[run]]\nid = {:?}\nfile = {:?}\nmanoeuvre = {:?}\nv0_mps = {}\nsurface = {:?}\nmotor_on = {}\n",
+            run.id,
+            file,
+            run.manoeuvre,
+            run.v0_kmh / 3.6,
+            run.surface.name(),
+            run.motor_on
+        ));
+        match out.road_csv {
+            Some(r) => {
+                let rf = format!("road_{}.csv", run.id);
+                case.push_str(&format!("road = {{ file = {rf:?} }}\n"));
+                files.push((rf, r));
+            }
+            None => case.push_str("road = { iso_class = \"flat\" }\n"),
+        }
+        files.push((file, csv));
+    }
+    files.insert(0, ("case.toml".into(), case));
+    let mut strength_by_channel = BTreeMap::new();
+    if compute_strength {
+        for (i, name) in OUTPUTS.iter().enumerate() {
+            if noise[i] > 0.0 {
+                let (ss, n) = acc[i];
+                let s = if n > 0 {
+                    (ss / n as f64).sqrt() / noise[i]
+                } else {
+                    0.0
+                };
+                strength_by_channel.insert((*name).to_string(), s);
+            }
+        }
+    }
+    let strength = strength_by_channel.values().fold(0.0f64, |m, v| m.max(*v));
+    Ok(GeneratedCase {
+        files,
+        truth,
+        strength_by_channel,
+        strength,
+    })
+}
+
+/// Adds the squared with-minus-without differences of one run (common samples) to `acc`
+/// (sum, count) by channel; z_susp (index 5) with each series' mean removed.
+fn accumulate_strength(acc: &mut [(f64, usize); 7], eff: &[Row], null: &[Row], noise: &[f64; 7]) {
+    let n = eff.len().min(null.len());
+    if n == 0 {
+        return;
+    }
+    for i in 0..7 {
+        if noise[i] <= 0.0 {
+            continue;
+        }
+        let c = 1 + i;
+        let (me, mn) = if i == 5 {
+            (
+                eff[..n].iter().map(|r| r[c]).sum::<f64>() / n as f64,
+                null[..n].iter().map(|r| r[c]).sum::<f64>() / n as f64,
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        for k in 0..n {
+            let d = (eff[k][c] - me) - (null[k][c] - mn);
+            acc[i].0 += d * d;
+        }
+        acc[i].1 += n;
+    }
+}
+
+/// The run CSV of noise-free rows, with the declared white noise (seeded by `seed`) added.
+fn write_csv(rows: &[Row], noise: &[f64; 7], seed: u64) -> String {
+    let mut gauss = Gaussian::new(seed);
+    let mut csv = String::with_capacity(rows.len() * 120);
+    csv.push_str(
+        "t,v_vehicle,omega_wheel,az_body,ax_body,T_brake_cmd,T_motor,Fz_tire,z_susp,az_axle\n",
+    );
+    for r in rows {
+        let mut v = [0.0; 7];
+        for i in 0..7 {
+            v[i] = r[1 + i] + noise[i] * gauss.sample();
+        }
+        csv.push_str(&format!(
+            "{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.3},{:.8},{:.6}\n",
+            r[0], v[0], v[1], v[2], v[3], r[8], r[9], v[4], v[5], v[6]
+        ));
+    }
+    csv
+}
+
+/// The noise-free rows of one run and its raw road file.
+struct RunOut {
+    rows: Vec<Row>,
+    road_csv: Option<String>,
+}
+
+/// Simulates one run of the reality with the effects `eff`.
+fn simulate_run(
+    gen: &GenConfig,
+    eff: &Effects,
+    base: &Config,
+    mu_scale: f64,
+    run: &GenRun,
+) -> Result<RunOut> {
+    let mut cfg = base.clone();
+    cfg.scenario.v0_kmh = run.v0_kmh;
+    cfg.scenario.surface = run.surface;
+    cfg.scenario.road_class =
+        RoadClass::parse(&run.road_class).ok_or_else(|| Error::InvalidConfig {
+            key: format!("run.{}.road_class", run.id),
+            message: format!("`{}` is not flat or A..H", run.road_class),
+        })?;
+    cfg.scenario.road_seed = run.road_seed;
+    cfg.scenario.motor = if run.motor_on {
+        MotorMode::Powered
+    } else {
+        MotorMode::Unpowered
+    };
+    // The reality has a UEMF only with the `uemf` effect.
+    cfg.motor.uemf = eff.uemf.is_some();
+    let braking = match run.manoeuvre.as_str() {
+        "abs_braking" => true,
+        "constant_speed" | "coast_down" => false,
+        other => {
+            return Err(Error::InvalidConfig {
+                key: format!("run.{}.manoeuvre", run.id),
+                message: format!("`{other}` is not abs_braking, constant_speed or coast_down"),
+            })
+        }
+    };
+    let v0 = run.v0_kmh / 3.6;
+    let t_pre = 0.5;
+    let braking_len = v0 * v0 / (2.0 * 0.2 * 9.81);
+    cfg.road.length = (v0 * (t_pre + gen.t_cruise + run.duration_s) + braking_len + 10.0).min(1e5);
+    cfg.scenario.t_max = 30.0;
+    let road: RoadProfile = build_road(&cfg)?;
+    let enveloped = match &eff.road_enveloping {
+        Some(p) => Some(envelop_road(&road, p.length_m)?),
+        None => None,
+    };
+    let mut plant = Plant::new(&cfg, enveloped.as_ref().unwrap_or(&road))?;
+    plant.friction.c1 *= mu_scale;
+    if let (Some(u), Some(m)) = (&eff.uemf, &mut plant.motor) {
+        m.uemf_scale = u.scale;
+    }
+    let dt = gen.truth_dt;
+    let method = Method::Rk4 { dt };
+    let ic = plant.initial_condition(v0);
+    let forces = TruthForces::new(eff, &plant, &ic.y0)?;
+    let no_event = None::<&mut Event<fn(f64, &[f64; N]) -> f64>>;
+    let quiet = &mut |_s: &StepView<'_, N>| ControlFlow::Continue(());
+
+    // Pre-roll (effects and sensors run; only its final state at t = 0 is recorded), then
+    // the cruise: the drive torque holds the speed.
+    let pre = Phase::PreRoll {
+        t_drive: ic.t_drive,
+    };
+    let cruise_end = match run.manoeuvre.as_str() {
+        "abs_braking" => gen.t_cruise,
+        "constant_speed" => gen.t_cruise + run.duration_s,
+        _ => 0.0,
+    };
+    let rec_until = if braking { cruise_end } else { f64::INFINITY };
+    let mut sys = TruthSystem::new(
+        &plant,
+        &forces,
+        pre,
+        &ic.y0,
+        Held::new(eff, dt),
+        Recorder::make(gen, eff, dt),
+        dt,
+        rec_until,
+    );
+    let out = integrate::integrate(&method, &mut sys, -t_pre, &ic.y0, 0.0, no_event, quiet)?;
+    let mut y = out.y;
+    let (mut held, mut rec) = (sys.held, sys.rec);
+    if cruise_end > 0.0 {
+        let no_event = None::<&mut Event<fn(f64, &[f64; N]) -> f64>>;
+        let mut sys = TruthSystem::new(&plant, &forces, pre, &y, held, rec, dt, rec_until);
+        let out = integrate::integrate(&method, &mut sys, 0.0, &y, cruise_end, no_event, quiet)?;
+        y = out.y;
+        (held, rec) = (sys.held, sys.rec);
+    }
+    if braking {
+        let mut dy = [0.0; N];
+        let s0 = plant.evaluate(pre, cruise_end, &y, &mut dy);
+        y[idx::PID_DF] = plant.lambda_star - s0.lambda_c;
+        let v_cut = cfg.scenario.v_cut_mps();
+        let mut event = Event {
+            g: move |_t: f64, y: &[f64; N]| y[idx::X_S + idx::VEL] - v_cut,
+            direction: Direction::Falling,
+            terminal: true,
+        };
+        let mut sys = TruthSystem::new(
+            &plant,
+            &forces,
+            Phase::Braking,
+            &y,
+            held,
+            rec,
+            dt,
+            f64::INFINITY,
+        );
+        sys.push_command(cruise_end, &y);
+        sys.record(cruise_end, &y);
+        integrate::integrate(
+            &method,
+            &mut sys,
+            cruise_end,
+            &y,
+            cruise_end + 20.0,
+            Some(&mut event),
+            quiet,
+        )?;
+        rec = sys.rec;
+    } else if run.manoeuvre == "coast_down" {
+        let ph = Phase::Prescribed {
+            t_cal: 0.0,
+            t_rotor: 0.0,
+        };
+        let no_event = None::<&mut Event<fn(f64, &[f64; N]) -> f64>>;
+        let mut sys = TruthSystem::new(&plant, &forces, ph, &y, held, rec, dt, f64::INFINITY);
+        integrate::integrate(
+            &method,
+            &mut sys,
+            cruise_end,
+            &y,
+            cruise_end + run.duration_s,
+            no_event,
+            quiet,
+        )?;
+        rec = sys.rec;
+    }
+    // Road file (raw profile): x = 0 at the contact point at t = 0; covers the replay pre-roll
+    // behind it.
+    let road_csv = match cfg.scenario.road_class {
+        RoadClass::Flat => None,
+        RoadClass::Iso(_) => {
+            let x0 = rec.x_t0.unwrap_or(0.0);
+            let lo = x0 - v0 * 0.6 - 1.0;
+            let mut s = String::from("x,z\n");
+            for (x, z) in road.nodes() {
+                if x >= lo {
+                    s.push_str(&format!("{},{}\n", x - x0, z));
+                }
+            }
+            Some(s)
+        }
+    };
+    Ok(RunOut {
+        rows: rec.rows,
+        road_csv,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SENSORS: &str = r#"
+[sensors]
+v_vehicle = { noise_rms = 0.01 }
+omega_wheel = { noise_rms = 0.03 }
+az_body = { noise_rms = 0.02, bandwidth_hz = 200.0 }
+ax_body = { noise_rms = 0.02, bandwidth_hz = 200.0 }
+Fz_tire = { noise_rms = 10.0 }
+z_susp = { noise_rms = 1e-4 }
+az_axle = { noise_rms = 0.1, bandwidth_hz = 400.0 }
+"#;
+
+    /// A constant-speed run on a class-C road (0.3 s recorded).
+    const CRUISE: &str = r#"
+[[run]]
+id = "c40_C"
+manoeuvre = "constant_speed"
+v0_kmh = 40.0
+road_class = "C"
+road_seed = 7
+duration_s = 0.2
+"#;
+
+    /// A short ABS stop from 20 km/h with the motor on.
+    const BRAKE: &str = r#"
+[[run]]
+id = "b20_B_motor"
+v0_kmh = 20.0
+road_class = "B"
+road_seed = 3
+motor_on = true
+"#;
+
+    fn config(effects: &str, runs: &str) -> GenConfig {
+        let text = format!(
+            "name = \"t\"\nseed = 5\ntruth_dt = 1e-5\ntruth_n_tr = 20.0\nsample_rate_hz = 500.0\n\
+             t_cruise = 0.1\n{SENSORS}\n[effects]\n{effects}\n{runs}"
+        );
+        GenConfig::from_toml_str(&text).unwrap()
+    }
+
+    /// Generates with `effects` and checks that `channel` carries the effect.
+    fn shows_in(effects: &str, runs: &str, channel: &str, min: f64) -> GeneratedCase {
+        let out = generate(&config(effects, runs)).unwrap();
+        eprintln!("{effects}: {:?}", out.strength_by_channel);
+        let s = out.strength_by_channel[channel];
+        assert!(out.strength > 0.0 && s > min, "{effects}: {channel} {s}");
+        assert_eq!(
+            out.strength,
+            out.strength_by_channel
+                .values()
+                .fold(0.0, |m: f64, v| m.max(*v))
+        );
+        out
+    }
+
+    #[test]
+    fn null_case_has_zero_strength_and_needs_no_second_pass() {
+        let g = config("", CRUISE);
+        let a = generate(&g).unwrap();
+        assert_eq!(a.strength, 0.0);
+        assert_eq!(a.strength_by_channel.len(), 7);
+        assert!(a.strength_by_channel.values().all(|v| *v == 0.0));
+        let b = generate_with(&g, false).unwrap();
+        assert_eq!(a.files, b.files);
+        assert!(b.strength_by_channel.is_empty());
+        // 0.3 s at 500 Hz from t = 0.
+        let csv = &a.files.iter().find(|(n, _)| n == "c40_C.csv").unwrap().1;
+        assert_eq!(csv.lines().count(), 1 + 151);
+        assert!(csv.lines().nth(1).unwrap().starts_with("0.000000,"));
+    }
+
+    #[test]
+    fn strength_is_zero_without_difference() {
+        // An effect that cannot act: brake ripple on a run without braking.
+        let out = generate(&config("brake_torque_ripple = { amplitude = 0.1 }", CRUISE)).unwrap();
+        assert_eq!(out.strength, 0.0, "{:?}", out.strength_by_channel);
+    }
+
+    #[test]
+    fn gen_accel_lowpass() {
+        shows_in("accel_lowpass = { fc_hz = 20.0 }", CRUISE, "az_body", 0.5);
+    }
+
+    #[test]
+    fn gen_brake_lag() {
+        shows_in(
+            "brake_lag = { tau_s = 0.03, dead_time_s = 0.008 }",
+            BRAKE,
+            "ax_body",
+            0.5,
+        );
+    }
+
+    #[test]
+    fn gen_susp_friction() {
+        shows_in("susp_friction = { f_c_n = 80.0 }", CRUISE, "az_body", 0.5);
+    }
+
+    #[test]
+    fn gen_damper_asymmetry() {
+        shows_in("damper_asymmetry = { ratio = 2.0 }", CRUISE, "az_body", 0.5);
+    }
+
+    #[test]
+    fn gen_bearing_clearance() {
+        shows_in(
+            "bearing_clearance = { clearance_m = 5e-5 }",
+            CRUISE,
+            "az_axle",
+            0.1,
+        );
+    }
+
+    #[test]
+    fn gen_static_eccentricity() {
+        shows_in(
+            "static_eccentricity = { m_e_kgm = 0.002 }",
+            CRUISE,
+            "az_axle",
+            0.1,
+        );
+    }
+
+    #[test]
+    fn gen_road_enveloping_keeps_the_raw_road_file() {
+        let out = shows_in(
+            "road_enveloping = { length_m = 0.15 }",
+            CRUISE,
+            "Fz_tire",
+            0.5,
+        );
+        let null = generate(&config("", CRUISE)).unwrap();
+        // The case's road file is the raw profile (the contact point at t = 0, hence the
+        // x origin, moves slightly with the dynamics, so compare the heights).
+        let heights = |c: &GeneratedCase| -> Vec<String> {
+            let text = &c
+                .files
+                .iter()
+                .find(|(n, _)| n.starts_with("road_"))
+                .unwrap()
+                .1;
+            text.lines()
+                .skip(1)
+                .map(|l| l.split(',').nth(1).unwrap().to_string())
+                .collect()
+        };
+        let (a, b) = (heights(&out), heights(&null));
+        let k = b.iter().position(|z| *z == a[0]).expect("raw heights");
+        let n = a.len().min(b.len() - k);
+        assert!(n > a.len() * 9 / 10);
+        assert_eq!(a[..n], b[k..k + n]);
+    }
+
+    #[test]
+    fn gen_wheel_speed_quantization() {
+        shows_in(
+            "wheel_speed_quantization = { teeth = 48, latency_s = 0.002 }",
+            CRUISE,
+            "omega_wheel",
+            0.5,
+        );
+    }
+
+    #[test]
+    fn gen_uemf() {
+        shows_in("uemf = { scale = 30.0 }", BRAKE, "az_axle", 0.01);
+    }
+
+    #[test]
+    fn gen_progressive_spring() {
+        shows_in(
+            "progressive_spring = { k3_n_per_m3 = 5e9 }",
+            CRUISE,
+            "z_susp",
+            0.1,
+        );
+    }
+
+    #[test]
+    fn gen_brake_torque_ripple() {
+        shows_in(
+            "brake_torque_ripple = { amplitude = 0.1, order = 2.0 }",
+            BRAKE,
+            "omega_wheel",
+            0.5,
+        );
+    }
+
+    #[test]
+    fn gen_all_effects_at_once_in_every_manoeuvre() {
+        let all = "brake_lag = { tau_s = 0.03, dead_time_s = 0.008 }\n\
+                   accel_lowpass = { fc_hz = 20.0 }\nsusp_friction = { f_c_n = 80.0 }\n\
+                   damper_asymmetry = { ratio = 2.0 }\nbearing_clearance = { clearance_m = 5e-5 }\n\
+                   static_eccentricity = { m_e_kgm = 0.002 }\nroad_enveloping = { length_m = 0.15 }\n\
+                   wheel_speed_quantization = { teeth = 48, latency_s = 0.002 }\n\
+                   uemf = { scale = 10.0 }\nprogressive_spring = { k3_n_per_m3 = 5e8 }\n\
+                   brake_torque_ripple = { amplitude = 0.1 }";
+        let coast = "[[run]]\nid = \"k40\"\nmanoeuvre = \"coast_down\"\nv0_kmh = 40.0\n\
+                     road_class = \"B\"\nduration_s = 0.2\n";
+        let out = generate(&config(all, &format!("{BRAKE}{coast}"))).unwrap();
+        eprintln!("all: {:?}", out.strength_by_channel);
+        assert!(out.strength > 1.0);
+        let cfg = config(all, &format!("{BRAKE}{coast}"));
+        let text = crate::diagnose::reader::read_case(&out.files[0].1, &mut |name: &str| {
+            out.files
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, t)| t.clone())
+        });
+        assert!(text.is_ok(), "{:?}", text.err());
+        assert_eq!(cfg.effects.ids().len(), 11);
+    }
+
+    #[test]
+    fn bad_effect_parameters_are_config_errors() {
+        let e = generate(&config("susp_friction = { f_c_n = -5.0 }", CRUISE)).unwrap_err();
+        assert!(
+            matches!(&e, Error::InvalidConfig { key, .. } if key == "effects.susp_friction.f_c_n"),
+            "{e:?}"
+        );
+        let e = generate(&config(
+            "bearing_clearance = { clearance_m = 0.005 }",
+            CRUISE,
+        ))
+        .unwrap_err();
+        assert!(
+            matches!(&e, Error::InvalidConfig { key, .. } if key == "effects.bearing_clearance.clearance_m"),
+            "{e:?}"
+        );
+        let text =
+            format!("{SENSORS}\n[effects]\nsusp_friction = {{ f_c_n = 80.0, fc = 1.0 }}\n{CRUISE}");
+        assert!(GenConfig::from_toml_str(&text).is_err());
+    }
+
+    #[test]
+    fn uemf_scale_zero_equals_uemf_off() {
+        let mut cfg = Config::default();
+        cfg.scenario.motor = MotorMode::Powered;
+        let road = RoadProfile::flat();
+        let mut on = Plant::new(&cfg, &road).unwrap();
+        cfg.motor.uemf = false;
+        let off = Plant::new(&cfg, &road).unwrap();
+        let ic = on.initial_condition(10.0);
+        let mut y = ic.y0;
+        for k in 0..4 {
+            y[idx::I1 + k] = 40.0 + 10.0 * k as f64;
+        }
+        y[idx::Z_MR] += 2e-5;
+        y[idx::X_MR] += 1e-5;
+        let u = [0.0; 4];
+        let (mut d_on, mut d_off, mut d_one) = ([0.0; N], [0.0; N], [0.0; N]);
+        let s1 = on.evaluate_with(Phase::Braking, 0.0, &y, &u, &mut d_one);
+        assert!(s1.f_uz != 0.0 && s1.f_ux != 0.0);
+        on.motor.as_mut().unwrap().uemf_scale = 0.0;
+        let s_on = on.evaluate_with(Phase::Braking, 0.0, &y, &u, &mut d_on);
+        let s_off = off.evaluate_with(Phase::Braking, 0.0, &y, &u, &mut d_off);
+        assert_eq!(d_on, d_off);
+        assert_eq!(s_on.f_uz, 0.0);
+        assert_eq!(s_off.f_uz, 0.0);
+        // And the scale is linear.
+        on.motor.as_mut().unwrap().uemf_scale = 3.0;
+        let s3 = on.evaluate_with(Phase::Braking, 0.0, &y, &u, &mut d_on);
+        assert!((s3.f_uz - 3.0 * s1.f_uz).abs() <= 1e-12 * s1.f_uz.abs());
+    }
+}
