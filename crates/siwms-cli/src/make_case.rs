@@ -22,6 +22,14 @@ pub fn make_case(config: &Path, out: &Path) -> Result<()> {
     for (k, v) in &case.truth {
         truth.push_str(&format!("{k} = {v}\n"));
     }
+    truth.push_str(&format!(
+        "# effects: {}\nstrength = {}\n",
+        gen.effects.ids().join(", "),
+        case.strength
+    ));
+    for (k, v) in &case.strength_by_channel {
+        truth.push_str(&format!("strength.{k} = {v}\n"));
+    }
     std::fs::write(out.join("truth.txt"), truth)?;
     eprintln!(
         "make-case: {} files in {} ({:.1} s)",

@@ -222,6 +222,12 @@ pub struct WheelSpeedQuantization {
 
 /// The motor's unbalanced electromagnetic force on motor_on runs (truth effect `uemf`): the full
 /// SRM UEMF (Eqs 8-10) multiplied by `scale`. Without this effect the reality has no UEMF.
+///
+/// Stability limit: the UEMF acts as a negative bearing stiffness of about
+/// scale · (2δ/l_g²) Σ|T_k| (`srm::ump_stiffness`); once it approaches k_bear the rotor leaves
+/// its bearing equilibrium and oscillates at large amplitude. With Table 2 parameters and the
+/// ABS motor torques this happens between scale 3 (fine) and 5 (az_axle RMS of hundreds of
+/// m/s²), so a visible but physical case uses scale ≲ 3.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Uemf {

@@ -1021,7 +1021,7 @@ motor_on = true
 
     #[test]
     fn gen_uemf() {
-        shows_in("uemf = { scale = 30.0 }", BRAKE, "az_axle", 0.01);
+        shows_in("uemf = { scale = 3.0 }", BRAKE, "az_axle", 0.01);
     }
 
     #[test]
@@ -1051,7 +1051,7 @@ motor_on = true
                    damper_asymmetry = { ratio = 2.0 }\nbearing_clearance = { clearance_m = 5e-5 }\n\
                    static_eccentricity = { m_e_kgm = 0.002 }\nroad_enveloping = { length_m = 0.15 }\n\
                    wheel_speed_quantization = { teeth = 48, latency_s = 0.002 }\n\
-                   uemf = { scale = 10.0 }\nprogressive_spring = { k3_n_per_m3 = 5e8 }\n\
+                   uemf = { scale = 3.0 }\nprogressive_spring = { k3_n_per_m3 = 5e8 }\n\
                    brake_torque_ripple = { amplitude = 0.1 }";
         let coast = "[[run]]\nid = \"k40\"\nmanoeuvre = \"coast_down\"\nv0_kmh = 40.0\n\
                      road_class = \"B\"\nduration_s = 0.2\n";
