@@ -13,25 +13,34 @@
 //! and deliberately in a *different functional form*, so that a benchmark does not fit the
 //! generator's own equations back:
 //!
-//! | id | truth form | differs from a simple library form by |
+//! | id | truth form (here) | library form (`diagnose::effects`, for comparison) |
 //! |---|---|---|
-//! | `accel_lowpass { fc_hz, zeta }` | 2nd-order low-pass on az_body, ax_body on the fine step | order/damping of the filter |
-//! | `brake_lag { tau_s, dead_time_s }` | dead time then 1/(τs + 1)² on the applied caliper torque | two stages, not one |
-//! | `susp_friction { f_c_n, f_s_n, v_s_mps, sigma0, sigma1 }` | LuGre bristle model with Stribeck curve, added to F_sus | presliding spring σ0, Stribeck peak, bristle damping (not a tanh Coulomb law) |
-//! | `damper_asymmetry { ratio, v_knee_mps }` | c_r/c_c = ratio, mean c_sus, tanh blend over 0.02 m/s, digressive (slope ½) beyond the knee | knee and smooth blend (not a bilinear damper) |
-//! | `bearing_clearance { clearance_m, k_h }` | Hertzian k_h max(\|δ\| − c, 0)^1.5 along the 2-D rotor−stator δ replacing k_bear δ (secant = k_bear at the static load) | exponent 1.5, radial coupling of x and z |
-//! | `static_eccentricity { m_e_kgm, second_harmonic, phase_rad }` | rotating force m_e ω² on the rotor (x, z) with a 2× out-of-round term | 2nd harmonic |
-//! | `road_enveloping { length_m }` | the plant rolls on the road smoothed by a Hann (cos²) window of length L (the case's road file stays raw) | window shape (not a moving average / first-order filter) |
-//! | `wheel_speed_quantization { teeth, latency_s }` | tone-ring period measurement from tooth edges of θ_mr (interpolated on the fine step), held, published `latency_s` late | edge timing on the true angle, not a resampling of ω |
-//! | `uemf { scale }` | the full SRM UEMF (Eqs 8–10) × scale on motor_on runs; **without it the reality has no UEMF** | it is the nominal model's own UEMF, scaled |
-//! | `progressive_spring { k3_n_per_m3 }` | extra F_sus = k3 δ³ from the static deflection | not in the library ("unexplained") |
-//! | `brake_torque_ripple { amplitude, order }` | applied caliper torque × (1 + a sin(order θ_mr)) | not in the library ("unexplained") |
+//! | `accel_lowpass { fc_hz, zeta }` | 2nd-order low-pass on az_body, ax_body on the fine step | first-order low-pass |
+//! | `brake_lag { tau_s, dead_time_s }` | dead time then 1/(τs + 1)² on the applied caliper torque | dead time then one first-order stage |
+//! | `susp_friction { f_c_n, f_s_n, v_s_mps, sigma0, sigma1 }` | LuGre bristle model (Stribeck peak, presliding spring σ0, bristle damping σ1) added to F_sus | velocity-smoothed Coulomb force |
+//! | `damper_asymmetry { ratio, v_knee_mps }` | c_r/c_c = ratio, mean c_sus, tanh blend over 0.02 m/s, digressive (slope ½) beyond the knee | bilinear (c_c, c_r), no knee |
+//! | `bearing_clearance { clearance_m, k_h }` | Hertzian k_h max(\|δ\| − c, 0)^1.5 along the 2-D rotor−stator δ replacing k_bear δ (secant = k_bear at the static load) | smoothed linear dead zone per axis |
+//! | `static_eccentricity { m_e_kgm, second_harmonic, phase_rad }` | rotating force m_e ω² on the rotor (x, z) plus a 2× out-of-round term | 1× rotating force |
+//! | `road_enveloping { length_m }` | the plant rolls on the road smoothed by a Hann (cos²) window of total length L; the case's road file stays raw | zero-phase first-order smoothing |
+//! | `wheel_speed_quantization { teeth, latency_s }` | tone-ring period measurement from interpolated tooth edges of θ_mr, held between edges, published `latency_s` late | mean of ω over the last tooth period before each sample |
+//! | `uemf { scale }` | the full SRM UEMF (Eqs 8–10, torque and eccentricity nonlinear) × scale on motor_on runs; **without it the reality has no UEMF** | linear negative stiffness ∝ motor torque |
+//! | `progressive_spring { k3_n_per_m3 }` | extra F_sus = k3 δ³ from the static deflection | none (out of library: "unexplained") |
+//! | `brake_torque_ripple { amplitude, order }` | applied caliper torque × (1 + a sin(order θ_mr)) | none (out of library: "unexplained") |
 //!
 //! Plant-level effects enter through [`Plant::evaluate_extra`]; the stateful ones (LuGre bristle
 //! deflection, brake-lag line, tone-ring edges) are advanced once per fine step in
 //! `after_step` (zero-order hold over the step), from the start of the 0.5 s pre-roll so they
 //! are settled at t = 0. The sensor stage (low-pass filters, tone ring) also runs through the
 //! pre-roll.
+//!
+//! Step conditions on the fine step dt: the LuGre bristle state uses the exact exponential
+//! update of ż = v − σ0|v| z / g(v) at the held v (stable for any dt; explicit Euler would need
+//! σ0|v| dt / g(v) < 1, i.e. |v| < 40 m/s for the defaults at dt = 10 µs); the accelerometer
+//! filter needs ω_c dt ≤ 0.05 (checked); the lag stages use 1 − e^{−dt/τ}. The Hertzian bearing
+//! is stiffer than k_bear only by its tangent factor 1.5 δ_0 / (δ_0 − c) (≈ 1.7 for the
+//! defaults), well inside RK4's stability at 5–10 µs. The scaled UEMF is a negative bearing
+//! stiffness ∝ scale × motor torque: with Table 2 it stays stable up to scale ≈ 3 (at 5 the
+//! rotor oscillates with az_axle RMS of hundreds of m/s²), see [`Uemf`].
 //!
 //! ## Effect strength
 //!
