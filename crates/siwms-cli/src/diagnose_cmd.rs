@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
-use siwms_core::diagnose::reader::read_case;
+use siwms_core::diagnose::reader::{read_case, Case};
 use siwms_core::diagnose::sensors::OUTPUTS;
 use siwms_core::diagnose::signal::welch_psd;
 use siwms_core::diagnose::{diagnose, DiagnoseOptions, Diagnosis, PHASES};
@@ -18,26 +18,7 @@ pub fn diagnose_cmd(
     no_calibration: bool,
 ) -> Result<()> {
     let t0 = std::time::Instant::now();
-    let case_toml = std::fs::read_to_string(case_dir.join("case.toml"))
-        .with_context(|| format!("cannot read {}", case_dir.join("case.toml").display()))?;
-    let mut load = |name: &str| std::fs::read_to_string(case_dir.join(name)).ok();
-    let case = match read_case(&case_toml, &mut load) {
-        Ok(c) => c,
-        Err(issues) => {
-            for i in &issues {
-                eprintln!("{i}");
-            }
-            return Err(anyhow!("case.toml cannot be trusted: nothing diagnosed"));
-        }
-    };
-    for i in &case.issues {
-        eprintln!("{i}");
-    }
-    if case.runs.is_empty() {
-        return Err(anyhow!(
-            "no run of the case can be trusted: nothing diagnosed"
-        ));
-    }
+    let case = load_case(case_dir)?;
     let mut opts = DiagnoseOptions::default();
     if let Some(w) = window_s {
         opts.replay.window_s = w;
@@ -46,24 +27,7 @@ pub fn diagnose_cmd(
         opts.calibrate.clear();
     }
     let d = diagnose(&case, &opts)?;
-    std::fs::create_dir_all(out)?;
-    let mut json = serde_json::to_value(&d.report)?;
-    json["wall_secs"] = serde_json::json!(t0.elapsed().as_secs_f64());
-    std::fs::write(
-        out.join("report.json"),
-        serde_json::to_string_pretty(&json)?,
-    )?;
-    let mut md = d.markdown.clone();
-    md.push_str("\n## Figures\n\n");
-    for (name, body) in figures(&d)? {
-        md.push_str(&format!("- ![{name}]({name})\n"));
-        std::fs::write(out.join(&name), body)?;
-    }
-    md.push_str(&format!(
-        "\nDiagnosis time: {:.1} s.\n",
-        t0.elapsed().as_secs_f64()
-    ));
-    std::fs::write(out.join("report.md"), md)?;
+    write_report(out, &d, t0, true)?;
     eprintln!(
         "diagnose: status {} ({} runs, {} refused) in {:.1} s → {}",
         d.report.status,
@@ -73,6 +37,68 @@ pub fn diagnose_cmd(
         out.display()
     );
     Ok(())
+}
+
+/// Reads a case folder from disk (case.toml, the run CSVs and road files it names) and
+/// prints the reader's issues; fails when case.toml or every run cannot be trusted. The one
+/// loader of `diagnose` and `benchmark diagnosis`.
+pub fn load_case(case_dir: &Path) -> Result<Case> {
+    let case_toml = std::fs::read_to_string(case_dir.join("case.toml"))
+        .with_context(|| format!("cannot read {}", case_dir.join("case.toml").display()))?;
+    let mut load = |name: &str| std::fs::read_to_string(case_dir.join(name)).ok();
+    let case = match read_case(&case_toml, &mut load) {
+        Ok(c) => c,
+        Err(issues) => {
+            for i in &issues {
+                eprintln!("{i}");
+            }
+            return Err(anyhow!(
+                "{} cannot be trusted: nothing diagnosed",
+                case_dir.join("case.toml").display()
+            ));
+        }
+    };
+    for i in &case.issues {
+        eprintln!("{i}");
+    }
+    if case.runs.is_empty() {
+        return Err(anyhow!(
+            "no run of {} can be trusted: nothing diagnosed",
+            case_dir.display()
+        ));
+    }
+    Ok(case)
+}
+
+/// Writes `report.json` (with `wall_secs` measured from `t0`), `report.md` and, with
+/// `with_figures`, the SVG figures into `out`; everything is prepared in memory first and
+/// each file is written atomically.
+pub fn write_report(
+    out: &Path,
+    d: &Diagnosis,
+    t0: std::time::Instant,
+    with_figures: bool,
+) -> Result<()> {
+    let mut files = Vec::new();
+    let mut md = d.markdown.clone();
+    if with_figures {
+        md.push_str("\n## Figures\n\n");
+        for (name, body) in figures(d)? {
+            md.push_str(&format!("- ![{name}]({name})\n"));
+            files.push((name, body));
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let mut json = serde_json::to_value(&d.report)?;
+    json["wall_secs"] = serde_json::json!(wall);
+    md.push_str(&format!("\nDiagnosis time: {wall:.1} s.\n"));
+    files.push((
+        "report.json".into(),
+        serde_json::to_string_pretty(&json)?.into_bytes(),
+    ));
+    files.push(("report.md".into(), md.into_bytes()));
+    crate::output::write_all_atomic(out, &files)
+        .with_context(|| format!("writing the report to {}", out.display()))
 }
 
 fn err<E: std::fmt::Display>(e: E) -> anyhow::Error {

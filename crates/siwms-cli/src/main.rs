@@ -4,6 +4,7 @@
 //! to a temporary name first, so an error never leaves a half-written file. Errors exit with
 //! code 2 and a message that names the key, the value and the fix.
 
+mod benchmark;
 mod config_io;
 mod diagnose_cmd;
 mod figures;
@@ -55,6 +56,9 @@ enum Command {
     Diagnose(DiagnoseArgs),
     /// Generate a synthetic measurement case from a generator config (docs/diagnosis.md).
     MakeCase(MakeCaseArgs),
+    /// Blind benchmarks: `benchmark diagnosis` scores `diagnose` on synthetic cases with a
+    /// sealed answer key (docs/diagnosis.md, "Blind benchmark").
+    Benchmark(benchmark::BenchmarkArgs),
 }
 
 #[derive(Args, Debug)]
@@ -146,6 +150,7 @@ fn run(cli: Cli) -> Result<()> {
             diagnose_cmd::diagnose_cmd(&a.case, &a.out, a.window, a.no_calibration)
         }
         Command::MakeCase(a) => make_case::make_case(&a.config, &a.out),
+        Command::Benchmark(a) => benchmark::run(a),
         Command::Params => {
             print!("{}", params_file());
             Ok(())
