@@ -47,6 +47,17 @@ for f in report.json report.md indexes.svg; do test -s "$tmp/diag/$f" || { echo 
 python3 -c "import json; r=json.load(open('$tmp/diag/report.json')); assert r['format']=='siwms-diagnosis/1', r['format']; [r[k] for k in ['status','effects','candidates','localisation','gap_before','gap_after']]; assert r['status']=='none', r['localisation'][:3]; print('diagnose smoke ok: status', r['status'], 'in', round(r['wall_secs'],1), 's')"
 echo "diagnose smoke: 1 passed, 0 failed"
 
+step "benchmark diagnosis smoke"
+# The blind benchmark end to end on its fixed 3-case subset (null, strong brake_lag,
+# out-of-library) with short runs: sealing, blind diagnosis, verification, scoring, files.
+# It fails only when the pipeline breaks, never on accuracy (3 cases measure none).
+./target/release/siwms-cli benchmark diagnosis --smoke --out "$tmp/bench" > "$tmp/bench.txt"
+grep -q "answer key sealed" "$tmp/bench.txt" && grep -q "answer key verified" "$tmp/bench.txt"
+for f in benchmark.json key.sha256 summary.json summary.md; do test -s "$tmp/bench/$f" || { echo "benchmark: missing $f" >&2; exit 1; }; done
+(cd "$tmp/bench" && sha256sum --quiet -c key.sha256)
+python3 -c "import json,os; s=json.load(open('$tmp/bench/summary.json')); assert s['n_cases']>=1 and s['n_errors']==0, s; [s[k] for k in ['top1_by_bucket','top3_by_bucket','confusion','null_false_positive','ool_unexplained','median_shrink','checks','cases']]; [os.path.getsize('$tmp/bench/reports/'+c['id']+'/report.json') for c in s['cases']]; print('benchmark smoke ok:', s['n_cases'], 'cases,', len(s['skipped']), 'skipped, key', s['key_digest_sha256'][:12])"
+echo "benchmark diagnosis smoke: 1 passed, 0 failed"
+
 step "browser dashboard: wasm build, wasm-vs-native (vitest), end-to-end in headless chromium"
 if ! command -v chromium >/dev/null; then
     # Debian's chromium (not a browser download of a test tool); needs root, as on CI.

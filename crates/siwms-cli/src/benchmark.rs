@@ -37,7 +37,7 @@ use score::{Outcome, Truth};
 
 /// Default number of cases of the full benchmark: ≈ 30–40 min on 2 cores at the per-case
 /// time measured when this was written (docs/diagnosis.md, "Blind benchmark").
-pub const DEFAULT_CASES: usize = 80;
+pub const DEFAULT_CASES: usize = 60;
 
 /// `siwms-cli benchmark <what>`.
 #[derive(Args, Debug)]
@@ -55,7 +55,7 @@ enum BenchmarkWhat {
 /// `siwms-cli benchmark diagnosis`.
 #[derive(Args, Debug)]
 pub struct DiagnosisBenchArgs {
-    /// Number of cases (default 80; with --smoke at most 3, default 3).
+    /// Number of cases (default 60; with --smoke at most 3, default 3).
     #[arg(long)]
     cases: Option<usize>,
     /// Seed of the design (SplitMix64).
