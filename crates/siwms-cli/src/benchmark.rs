@@ -420,7 +420,18 @@ fn diagnose_case(pool: &rayon::ThreadPool, out: &Path, id: &str) -> Diagnosed {
     let t0 = Instant::now();
     let res = (|| -> Result<String> {
         let case = crate::diagnose_cmd::load_case(&out.join("cases").join(id))?;
-        let d = pool.install(|| diagnose(&case, &DiagnoseOptions::default()))?;
+        // A panic in the diagnosis is this case's failure, not the benchmark's.
+        let d = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pool.install(|| diagnose(&case, &DiagnoseOptions::default()))
+        }))
+        .map_err(|p| {
+            let msg = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            anyhow!("the diagnosis panicked: {msg}")
+        })??;
         crate::diagnose_cmd::write_report(&out.join("reports").join(id), &d, t0, false)?;
         let first = d
             .report
@@ -693,4 +704,94 @@ fn diagnosis(a: DiagnosisBenchArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn smoke_case() -> CaseDesign {
+        design::smoke_design(2).pop().expect("two cases")
+    }
+
+    #[test]
+    fn a_case_toml_that_names_an_effect_is_refused() {
+        let d = smoke_case();
+        let ok = format!(
+            "format = \"siwms-measurement/1\"\nname = \"benchmark case {}\"\n",
+            d.id
+        );
+        check_no_leak(&d, &[("case.toml".into(), ok.clone())]).unwrap();
+        let leak = ok.replace("benchmark case", "brake_lag case");
+        let e = check_no_leak(&d, &[("case.toml".into(), leak)]).unwrap_err();
+        assert!(e.to_string().contains("brake_lag"), "{e}");
+        let e = check_no_leak(&d, &[("case.toml".into(), ok.replace(&d.id, "x"))]).unwrap_err();
+        assert!(e.to_string().contains("neutral"), "{e}");
+        let e = check_no_leak(&d, &[("truth.txt".into(), String::new())]).unwrap_err();
+        assert!(e.to_string().contains("truth.txt"), "{e}");
+    }
+
+    #[test]
+    fn strength_shim_is_the_rms_difference_over_the_noise() {
+        let a = "t,az_body,ax_body\n0,1.0,0\n1,1.0,0\n";
+        let b = "t,az_body,ax_body\n0,0.0,0\n1,0.0,0\n2,5.0,0\n";
+        let noise: BTreeMap<String, f64> =
+            [("az_body".to_string(), 0.5), ("ax_body".to_string(), 0.1)].into();
+        let (by, max) = effect_strength(
+            &[
+                ("r.csv".into(), a.into()),
+                ("road_r.csv".into(), "x,z\n".into()),
+            ],
+            &[("r.csv".into(), b.into())],
+            &noise,
+        );
+        assert!((by["az_body"] - 2.0).abs() < 1e-12, "{by:?}");
+        assert_eq!(by["ax_body"], 0.0);
+        assert!((max - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sha256_hex_matches_the_standard_test_vectors() {
+        assert_eq!(
+            hex(&Sha256::digest(b"")),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
+        );
+        assert_eq!(
+            hex(&Sha256::digest(b"abc")),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+    }
+
+    #[test]
+    fn verification_catches_a_changed_a_missing_and_an_extra_key() {
+        let out = std::env::temp_dir().join(format!("siwms-bench-unit-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::create_dir_all(out.join("key")).unwrap();
+        let ids = vec!["c000".to_string(), "c001".to_string()];
+        for id in &ids {
+            std::fs::write(
+                out.join(format!("key/{id}.json")),
+                format!("{{\"id\":\"{id}\"}}"),
+            )
+            .unwrap();
+        }
+        let (text, digest) = seal(&out, &ids).unwrap();
+        assert_eq!(digest.len(), 64);
+        verify(&out, &text).unwrap();
+        std::fs::write(out.join("key/extra.json"), "{}").unwrap();
+        assert!(verify(&out, &text)
+            .unwrap_err()
+            .to_string()
+            .contains("appeared"));
+        std::fs::remove_file(out.join("key/extra.json")).unwrap();
+        std::fs::write(out.join("key/c001.json"), "{\"id\":\"c002\"}").unwrap();
+        let e = verify(&out, &text).unwrap_err().to_string();
+        assert!(
+            e.contains("c001.json") && e.contains("changed after sealing"),
+            "{e}"
+        );
+        std::fs::remove_file(out.join("key/c001.json")).unwrap();
+        assert!(verify(&out, &text).is_err());
+        let _ = std::fs::remove_dir_all(&out);
+    }
 }
