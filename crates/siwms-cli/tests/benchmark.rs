@@ -125,9 +125,9 @@ fn effect_parameters_are_log_uniform_between_weak_and_strong() {
     let weak = design::draw_effect(spec, 0.0);
     let strong = design::draw_effect(spec, 1.0);
     let mid = design::draw_effect(spec, 0.5);
-    assert!((weak.params["tau_s"] - 0.002).abs() < 1e-12);
-    assert!((strong.params["tau_s"] - 0.04).abs() < 1e-12);
-    assert!((mid.params["tau_s"] - (0.002f64 * 0.04).sqrt()).abs() < 1e-12);
+    assert!((weak.params["tau_s"] - 2e-4).abs() < 1e-15);
+    assert!((strong.params["tau_s"] - 0.03).abs() < 1e-12);
+    assert!((mid.params["tau_s"] - (2e-4f64 * 0.03).sqrt()).abs() < 1e-12);
     let q = design::draw_effect(
         design::effect_spec("wheel_speed_quantization").unwrap(),
         0.3,

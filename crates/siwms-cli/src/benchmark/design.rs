@@ -82,12 +82,14 @@ pub struct EffectSpec {
 }
 
 /// The library effects (data_format.md's table) and the two out-of-library effects, with
-/// the parameter ranges of the benchmark (weak → strong, log-uniform).
+/// the parameter ranges of the benchmark (weak → strong, log-uniform). brake_lag and
+/// accel_lowpass were probed (measured strength ≈ 0.5× and ≈ 1.4× the noise at the weak end,
+/// ≥ 40× at the strong end); the others are first guesses until the generator has them.
 pub const EFFECTS: [EffectSpec; 11] = [
     EffectSpec {
         id: "brake_lag",
         in_library: true,
-        params: &[p("tau_s", 0.002, 0.04), p("dead_time_s", 0.0005, 0.012)],
+        params: &[p("tau_s", 2e-4, 0.03), p("dead_time_s", 5e-5, 0.01)],
     },
     EffectSpec {
         id: "susp_friction",
@@ -130,7 +132,7 @@ pub const EFFECTS: [EffectSpec; 11] = [
     EffectSpec {
         id: "accel_lowpass",
         in_library: true,
-        params: &[p("fc_hz", 150.0, 15.0), p("zeta", 0.7, 0.7)],
+        params: &[p("fc_hz", 600.0, 15.0), p("zeta", 0.7, 0.7)],
     },
     EffectSpec {
         id: "uemf",
