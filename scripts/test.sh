@@ -52,7 +52,8 @@ step "benchmark diagnosis smoke"
 # out-of-library) with short runs: sealing, blind diagnosis, verification, scoring, files.
 # It fails only when the pipeline breaks, never on accuracy (3 cases measure none).
 ./target/release/siwms-cli benchmark diagnosis --smoke --out "$tmp/bench" > "$tmp/bench.txt"
-grep -q "answer key sealed" "$tmp/bench.txt" && grep -q "answer key verified" "$tmp/bench.txt"
+grep -q "answer key sealed" "$tmp/bench.txt" || { echo "benchmark: key not sealed" >&2; exit 1; }
+grep -q "answer key verified" "$tmp/bench.txt" || { echo "benchmark: key not verified" >&2; exit 1; }
 for f in benchmark.json key.sha256 summary.json summary.md; do test -s "$tmp/bench/$f" || { echo "benchmark: missing $f" >&2; exit 1; }; done
 (cd "$tmp/bench" && sha256sum --quiet -c key.sha256)
 python3 -c "import json,os; s=json.load(open('$tmp/bench/summary.json')); assert s['n_cases']>=1 and s['n_errors']==0, s; [s[k] for k in ['top1_by_bucket','top3_by_bucket','confusion','null_false_positive','ool_unexplained','median_shrink','checks','cases']]; [os.path.getsize('$tmp/bench/reports/'+c['id']+'/report.json') for c in s['cases']]; print('benchmark smoke ok:', s['n_cases'], 'cases,', len(s['skipped']), 'skipped, key', s['key_digest_sha256'][:12])"
