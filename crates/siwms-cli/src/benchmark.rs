@@ -139,13 +139,6 @@ fn generate_with_strength(d: &CaseDesign) -> std::result::Result<Generated, Skip
         reason: reason.into(),
         message,
     };
-    let twin_toml = d.gen_toml(false);
-    let twin_cfg = GenConfig::from_toml_str(&twin_toml).map_err(|e| {
-        skip(
-            "generator_error",
-            format!("the effect-free generator config does not parse: {e}"),
-        )
-    })?;
     let cfg = GenConfig::from_toml_str(&d.gen_toml(true)).map_err(|e| {
         skip(
             "unsupported_effect",
@@ -155,90 +148,16 @@ fn generate_with_strength(d: &CaseDesign) -> std::result::Result<Generated, Skip
             ),
         )
     })?;
+    // The generator measures the strength itself (an effect-free twin, same seeds, no noise).
     let g = generate(&cfg).map_err(|e| skip("generator_error", format!("generate: {e}")))?;
-    let (strength_by_channel, strength) = if d.effects.is_empty() {
-        (BTreeMap::new(), 0.0)
-    } else {
-        let twin = generate(&twin_cfg)
-            .map_err(|e| skip("generator_error", format!("generate (twin): {e}")))?;
-        effect_strength(&g.files, &twin.files, &d.noise_rms)
-    };
     Ok(Generated {
         files: g.files,
         truth: g.truth,
-        strength_by_channel,
-        strength,
-        strength_source: "benchmark shim: effect-free twin (same seeds, same noise), \
-                          rms of the difference over the noise rms",
+        strength_by_channel: g.strength_by_channel,
+        strength: g.strength,
+        strength_source: "generator: rms of the noise-free effect signal (with minus without \
+                          the effects, same seeds) over the noise rms, max over channels",
     })
-}
-
-/// Local shim until `GeneratedCase::{strength_by_channel, strength}` exist: the effect signal
-/// of each channel is the case minus its effect-free twin (same seeds, hence the same noise
-/// samples), row by row over the common length of each run; its rms over all runs divided by
-/// the channel's noise rms, and the max over channels. Delete when the generator reports it.
-fn effect_strength(
-    with: &[(String, String)],
-    twin: &[(String, String)],
-    noise_rms: &BTreeMap<String, f64>,
-) -> (BTreeMap<String, f64>, f64) {
-    let mut acc: BTreeMap<String, (f64, usize)> = BTreeMap::new();
-    for (name, body) in with {
-        if !name.ends_with(".csv") || name.starts_with("road_") {
-            continue;
-        }
-        let Some((_, other)) = twin.iter().find(|(n, _)| n == name) else {
-            continue;
-        };
-        let (ha, ra) = parse_csv(body);
-        let (hb, rb) = parse_csv(other);
-        for (ch, sigma) in noise_rms {
-            let (Some(ia), Some(ib)) = (
-                ha.iter().position(|h| h == ch),
-                hb.iter().position(|h| h == ch),
-            ) else {
-                continue;
-            };
-            if *sigma <= 0.0 {
-                continue;
-            }
-            let e = acc.entry(ch.clone()).or_insert((0.0, 0));
-            for (a, b) in ra.iter().zip(&rb) {
-                if let (Some(x), Some(y)) = (a.get(ia), b.get(ib)) {
-                    e.0 += (x - y) * (x - y);
-                    e.1 += 1;
-                }
-            }
-        }
-    }
-    let by: BTreeMap<String, f64> = acc
-        .into_iter()
-        .filter(|(_, (_, n))| *n > 0)
-        .map(|(ch, (s, n))| {
-            let r = (s / n as f64).sqrt() / noise_rms[&ch];
-            (ch, r)
-        })
-        .collect();
-    let max = by.values().copied().fold(0.0, f64::max);
-    (by, max)
-}
-
-fn parse_csv(body: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut lines = body.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap_or("")
-        .split(',')
-        .map(|s| s.trim().to_string())
-        .collect();
-    let rows = lines
-        .map(|l| {
-            l.split(',')
-                .map(|f| f.trim().parse::<f64>().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
-    (header, rows)
 }
 
 /// Checks that a generated case folder says nothing about its truth: only case.toml and
@@ -342,8 +261,21 @@ fn verify(out: &Path, sealed_text: &str) -> Result<()> {
 /// Oracle hook: the held-out shrink of the TRUE effect(s) fitted by the diagnosis side.
 /// Returns None until the diagnosis provides a function that fits a given effect; the summary
 /// then reports the ratio as "n/a".
-fn oracle_shrink(_case: &Case, _key: &Key) -> Option<f64> {
-    None
+fn oracle_shrink(case: &Case, key: &Key, reported_first: Option<&str>) -> Option<f64> {
+    use siwms_core::diagnose::effects::EffectId;
+    let ids: Vec<EffectId> = key
+        .effects
+        .iter()
+        .filter_map(|e| EffectId::parse(&e.id))
+        .collect();
+    // The oracle knows the answer: it fits the library form of the true effect that the
+    // diagnosis reported first (so the two shrinks are of the same quantity).
+    let first = reported_first
+        .and_then(EffectId::parse)
+        .filter(|id| ids.contains(id))?;
+    let opts = siwms_core::diagnose::DiagnoseOptions::default();
+    let entries = siwms_core::diagnose::oracle(case, &[first], &opts).ok()?;
+    entries.first().map(|e| e.heldout_shrink)
 }
 
 fn prepare_out(out: &Path) -> Result<()> {
@@ -595,7 +527,8 @@ fn diagnosis(a: DiagnosisBenchArgs) -> Result<()> {
         };
         if dg.error.is_none() {
             let case = crate::diagnose_cmd::load_case(&out.join("cases").join(&s.id))?;
-            outcome.oracle_shrink = oracle_shrink(&case, &key);
+            let first = outcome.effects.first().cloned();
+            outcome.oracle_shrink = oracle_shrink(&case, &key, first.as_deref());
         }
         rows.push(json!({
             "id": key.id,

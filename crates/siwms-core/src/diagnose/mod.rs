@@ -795,7 +795,8 @@ fn run_calibration(
     }
     let f = cal_residuals(case, opts, floors);
     let res = calibrate::calibrate(&f, opts.calibrate.len(), &opts.cal)?;
-    let shift = model_form_shift(case, opts, floors, &res).unwrap_or_else(|_| vec![0.0; res.theta.len()]);
+    let shift =
+        model_form_shift(case, opts, floors, &res).unwrap_or_else(|_| vec![0.0; res.theta.len()]);
     Ok(Some((
         res,
         case.runs.iter().map(|r| r.id.clone()).collect(),
