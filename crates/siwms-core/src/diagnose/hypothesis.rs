@@ -11,7 +11,8 @@
 //! 3. **Tests.** Leave-one-run-out held-out error (one Gauss–Newton step of the fit without the
 //!    run, then an actual replay of the held-out run), ΔBIC with the effective sample size of
 //!    the autocorrelated residuals, and a parametric bootstrap of the linearised
-//!    likelihood-ratio statistic under an AR(4) noise model fitted to the current residuals;
+//!    likelihood-ratio statistic under an AR(4) noise model fitted to the residuals of the
+//!    augmented fit;
 //!    p-values Holm-corrected over the effects screened. An effect is accepted only when all
 //!    three agree.
 //! 4. **Confounding.** Effect parameters correlated with nominal ones, and confusable effects
@@ -692,10 +693,14 @@ pub(crate) fn test_effects(
                 Some(pr) => {
                     let r_now: Vec<f64> = r0.iter().flat_map(|(v, _)| v.iter().copied()).collect();
                     let t_obs = pr.stat(&r_now);
+                    // The noise model comes from the residuals of the augmented fit: fitted to
+                    // the current residuals, an AR model would take the effect's own signal
+                    // for noise and the test would lose its power exactly on strong effects.
                     let mut models = Vec::new();
-                    for (v, lay) in &r0 {
+                    for k in 0..n_runs {
+                        let v = &res.residual[row0[k]..row0[k + 1]];
                         let mut i = 0;
-                        for (_, n) in lay {
+                        for (_, n) in &layouts[k] {
                             models.push((ar_fit(&v[i..i + n], 4), *n));
                             i += n;
                         }

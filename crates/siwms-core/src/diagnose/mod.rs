@@ -805,7 +805,8 @@ fn run_calibration(
 }
 
 /// The model-form part of the calibration uncertainty: how far the estimate would move if the
-/// diagnosed model were numerically refined (half the step, twice the tyre elements), by one
+/// diagnosed model were numerically refined (half the step, twice the tyre elements) and its
+/// window resets took another realisation of the measurement noise, by one
 /// Gauss–Newton step from the optimum, Δθ = −(JᵀJ + P)⁻¹ Jᵀ (r_fine − r). Added in quadrature
 /// to the noise σ: a structural bias the noise σ cannot see (docs/diagnosis.md §4).
 #[cfg(feature = "calibrate")]
@@ -819,6 +820,12 @@ fn model_form_shift(
     fine.config.tire.n_tr = (fine.config.tire.n_tr * 2.0).min(400.0);
     let mut o2 = opts.clone();
     o2.replay.dt = opts.replay.dt / 2.0;
+    // The resets take v and ω from noisy measurements: that noise enters the model, not the
+    // residual, and the Gauss–Newton σ cannot see it. A second realisation of it (as in the
+    // replay floor) is part of the shift.
+    let sv = floors.get("v_vehicle").map_or(0.0, |f| f.rms);
+    let sw = floors.get("omega_wheel").map_or(0.0, |f| f.rms);
+    o2.replay.reset_jitter = Some((sv, sw, 0xCA1_u64));
     let r_fine = cal_residuals(&fine, &o2, floors)(&res.theta)?;
     let j = &res.jacobian;
     if r_fine.len() != res.residual.len() || j.nrows() != r_fine.len() {

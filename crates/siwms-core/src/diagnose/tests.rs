@@ -124,7 +124,9 @@ fn null_case_recovers_parameters_and_flags_nothing() {
     }
     // The report keeps to the contract.
     assert_eq!(d.report.format, "siwms-diagnosis/1");
-    assert!(d.report.effects.is_empty() && d.report.candidates.is_empty());
+    // Part 2: nothing accepted (candidates may have been tested and rejected).
+    assert!(d.report.effects.is_empty(), "{:?}", d.report.effects);
+    assert!(d.report.candidates.iter().all(|c| c.accepted == Some(false)));
     assert_eq!(d.report.gap_before, d.report.gap_after);
 }
 
