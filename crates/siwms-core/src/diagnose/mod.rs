@@ -246,6 +246,103 @@ pub struct IndexPair {
     pub measured: f64,
 }
 
+/// Wheel orders of the order map: once per revolution (imbalance, eccentricity), twice
+/// (out-of-round, disc thickness variation) and the SRM commutation (N_r = 6 rotor poles × 4
+/// phases = 24 strokes per revolution).
+pub const ORDERS: [f64; 3] = [1.0, 2.0, 24.0];
+
+/// Relative bandwidth of the order tracking (±10 % of the order).
+pub const ORDER_REL_BW: f64 = 0.1;
+
+/// One wheel-order cell: residual energy locked to the wheel angle.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct OrderCell {
+    /// Channel.
+    pub channel: String,
+    /// Order (per revolution).
+    pub order: f64,
+    /// Frequency range the order swept over the runs, Hz.
+    pub band_hz: [f64; 2],
+    /// Residual energy of the order over the expected noise + replay-floor energy.
+    pub ratio_to_noise: f64,
+    /// Order energy as a fraction of the residual energy over the same samples.
+    pub share_of_residual: f64,
+    /// ratio_to_noise above the significance ratio of the gap map.
+    pub significant: bool,
+}
+
+/// The order map: each channel's residual tracked at [`ORDERS`] of the measured wheel angle
+/// (`diagnose::orders`), pooled over runs, against unit white noise through the same tracking
+/// times σ² plus the replay floor's order energy.
+fn order_cells(
+    case: &Case,
+    analysed: &[Analysed],
+    opts: &DiagnoseOptions,
+    floors: &BTreeMap<String, NoiseFloor>,
+) -> Vec<OrderCell> {
+    let mut out = Vec::new();
+    for (c, ch) in OUTPUTS.iter().enumerate() {
+        let Some(fl) = floors.get(*ch) else { continue };
+        let s2 = fl.rms * fl.rms;
+        let mut e = [0.0; ORDERS.len()];
+        let mut en = [0.0; ORDERS.len()];
+        let mut er = [0.0; ORDERS.len()];
+        let mut fmin = f64::INFINITY;
+        let mut fmax: f64 = 0.0;
+        for a in analysed {
+            let Some(r) = &a.series.resid[c] else { continue };
+            let Some(run) = case.runs.iter().find(|x| x.id == a.series.id) else {
+                continue;
+            };
+            let Some(w) = run.col("omega_wheel") else { continue };
+            let t = &a.series.t;
+            let (Ok(m), Ok(nz)) = (
+                orders::order_map(t, w, r, &ORDERS, ORDER_REL_BW),
+                orders::noise_order_energy(t, w, &ORDERS, ORDER_REL_BW, 0x0D0 + c as u64),
+            ) else {
+                continue;
+            };
+            let fl_e = a
+                .series
+                .floor
+                .get(c)
+                .and_then(|f| orders::order_map(t, w, f, &ORDERS, ORDER_REL_BW).ok());
+            for k in 0..ORDERS.len() {
+                e[k] += m[k].energy;
+                en[k] += s2 * nz[k].energy + fl_e.as_ref().map_or(0.0, |f| f[k].energy);
+                er[k] += if m[k].share > 0.0 {
+                    m[k].energy / m[k].share
+                } else {
+                    0.0
+                };
+            }
+            let wmax = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let wmin = w
+                .iter()
+                .map(|v| v.abs())
+                .filter(|v| *v >= orders::DEFAULT_OMEGA_MIN)
+                .fold(f64::INFINITY, f64::min);
+            fmin = fmin.min(wmin / core::f64::consts::TAU);
+            fmax = fmax.max(wmax / core::f64::consts::TAU);
+        }
+        for (k, ord) in ORDERS.iter().enumerate() {
+            if en[k] <= 0.0 {
+                continue;
+            }
+            let ratio = e[k] / en[k];
+            out.push(OrderCell {
+                channel: (*ch).to_string(),
+                order: *ord,
+                band_hz: [ord * fmin.min(fmax), ord * fmax],
+                ratio_to_noise: ratio,
+                share_of_residual: if er[k] > 0.0 { e[k] / er[k] } else { 0.0 },
+                significant: ratio > opts.sig_ratio,
+            });
+        }
+    }
+    out
+}
+
 /// gap_before / gap_after.
 #[derive(Debug, Clone, Serialize, PartialEq, Default)]
 pub struct Gap {
@@ -393,6 +490,8 @@ pub struct Report {
     pub remaining: Vec<Localisation>,
     /// Screening score of every applicable effect (fraction of the residual energy removed).
     pub screening: BTreeMap<String, f64>,
+    /// Wheel-order bands (1×, 2×, 24× commutation) of the residual, by channel.
+    pub order_map: Vec<OrderCell>,
     /// Status `unexplained` only: the missing force of each equation of motion, by sparse
     /// regression on state features (never a library effect).
     pub fallback: Vec<fallback::EquationFit>,
@@ -1141,6 +1240,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         indexes: indexes_mean,
         cells: vec![],
     };
+    let order_map = order_cells(case, &analysed, opts, &floors);
     // 4. Part 2: which effect, and how far the gap shrinks with it.
     let mut status = status.to_string();
     let mut effects_out = Vec::new();
@@ -1225,6 +1325,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         remaining,
         screening,
         fallback: fallback_fits,
+        order_map,
         case: case.name.clone(),
         bands,
         noise_floor: floors,
@@ -1461,6 +1562,20 @@ pub fn markdown(r: &Report) -> String {
                 s,
                 "| {} | {} | {:.1}–{:.1} | {} | {:.3} | {:.1} |",
                 c.channel, c.band, c.band_hz[0], c.band_hz[1], c.phase, c.share, c.ratio_to_noise
+            );
+        }
+        s.push('\n');
+    }
+    if !r.order_map.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Wheel orders (residual locked to the wheel angle)\n\n| channel | order | Hz swept | E/E_noise | share of residual | significant |\n|---|---|---|---|---|---|"
+        );
+        for o in &r.order_map {
+            let _ = writeln!(
+                s,
+                "| {} | {}× | {:.1}–{:.1} | {:.1} | {:.3} | {} |",
+                o.channel, o.order, o.band_hz[0], o.band_hz[1], o.ratio_to_noise, o.share_of_residual, o.significant
             );
         }
         s.push('\n');
