@@ -250,6 +250,30 @@ impl EffectId {
         }
     }
 
+    /// The screening's strength coordinate of the main parameter: 0 at "no effect", linear in
+    /// the effect's size for small sizes (1/teeth, 1/f_c, ln ratio, or the value itself).
+    pub fn strength_of(self, p: f64) -> f64 {
+        match self {
+            WheelSpeedQuantization | AccelLowpass => 1.0 / p.max(1e-9),
+            DamperAsymmetry => p.max(1e-9).ln(),
+            _ => p,
+        }
+    }
+
+    /// Inverse of [`EffectId::strength_of`].
+    pub fn from_strength(self, s: f64) -> f64 {
+        match self {
+            WheelSpeedQuantization | AccelLowpass => 1.0 / s.max(1e-12),
+            DamperAsymmetry => s.exp(),
+            _ => s,
+        }
+    }
+
+    /// Whether the strength may take both signs (compression- or rebound-heavy damper).
+    pub fn signed(self) -> bool {
+        matches!(self, DamperAsymmetry)
+    }
+
     /// Values of the parameters after the first during screening.
     pub fn default_others(self) -> &'static [f64] {
         match self {

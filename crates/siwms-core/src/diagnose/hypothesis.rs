@@ -512,18 +512,19 @@ pub(crate) fn test_effects(
             let mut best: Option<Screen> = None;
             for &g in id.screen_grid() {
                 // A strength at which the replay fails (diverges) scores nothing.
-                let (ev, e1) = if EffectValue::run_specs(id).is_empty() {
+                let (ev, r_g) = if EffectValue::run_specs(id).is_empty() {
                     let ev = screen_value(id, g, n_runs, &[]);
                     let mut m = model.clone();
                     m.effects.push(ev.clone());
                     match fitter.resid(&m) {
-                        Ok(r) => (ev, sse(&r)),
+                        Ok(r) => (ev, r),
                         Err(_) => continue,
                     }
                 } else {
                     // Per-run phase: the best of four for each run.
                     let phases = [0.0, 0.5, 1.0, -0.5].map(|f| f * core::f64::consts::PI);
-                    let mut best_k = vec![(f64::INFINITY, 0.0); n_runs];
+                    let mut best_k: Vec<Option<(f64, f64, (Vec<f64>, Layout))>> =
+                        vec![None; n_runs];
                     for ph in phases {
                         let ev = screen_value(id, g, n_runs, &vec![ph; n_runs]);
                         let mut m = model.clone();
@@ -531,26 +532,62 @@ pub(crate) fn test_effects(
                         let Ok(r) = fitter.resid(&m) else {
                             continue;
                         };
-                        for (k, (v, _)) in r.iter().enumerate() {
-                            let e = super::signal::energy(v);
-                            if e < best_k[k].0 {
-                                best_k[k] = (e, ph);
+                        for (k, rk) in r.into_iter().enumerate() {
+                            let e = super::signal::energy(&rk.0);
+                            if best_k[k].as_ref().is_none_or(|b| e < b.0) {
+                                best_k[k] = Some((e, ph, rk));
                             }
                         }
                     }
+                    if best_k.iter().any(|b| b.is_none()) {
+                        continue;
+                    }
+                    let best_k: Vec<(f64, f64, (Vec<f64>, Layout))> =
+                        best_k.into_iter().flatten().collect();
                     let ph: Vec<f64> = best_k.iter().map(|x| x.1).collect();
                     (
                         screen_value(id, g, n_runs, &ph),
-                        best_k.iter().map(|x| x.0).sum(),
+                        best_k.into_iter().map(|x| x.2).collect(),
                     )
                 };
+                let e1 = sse(&r_g);
                 let score = (e0 - e1) / e0.max(1e-300);
                 if best.as_ref().is_none_or(|b| score > b.score) {
                     best = Some(Screen {
                         id,
-                        start: ev,
+                        start: ev.clone(),
                         score,
                     });
+                }
+                // Finite-difference sensitivity: the change d = r(g) − r0 this strength makes,
+                // scaled by the best factor α (≤ 3× the grid strength, α ≥ 0 unless the
+                // effect is signed): a grid that brackets the truth badly still finds it.
+                {
+                    let (mut dd, mut dr) = (0.0, 0.0);
+                    for ((a, _), (b, _)) in r_g.iter().zip(&r0) {
+                        for (x, y) in a.iter().zip(b) {
+                            dd += (x - y) * (x - y);
+                            dr += (x - y) * y;
+                        }
+                    }
+                    if dd > 0.0 {
+                        let lo = if id.signed() { -3.0 } else { 0.0 };
+                        let alpha = (-dr / dd).clamp(lo, 3.0);
+                        let pred = -(2.0 * alpha * dr + alpha * alpha * dd) / e0.max(1e-300);
+                        let spec = id.params()[0];
+                        let main = id
+                            .from_strength(alpha * id.strength_of(g))
+                            .clamp(spec.lo, spec.hi);
+                        if pred > 0.0 && best.as_ref().is_none_or(|b| pred > b.score) {
+                            let mut start = ev.clone();
+                            start.values[0] = main;
+                            best = Some(Screen {
+                                id,
+                                start,
+                                score: pred,
+                            });
+                        }
+                    }
                 }
             }
             if let Some(b) = best {

@@ -955,6 +955,21 @@ fn model_form_shift(
     Ok(vec![0.0; res.theta.len()])
 }
 
+/// Knee of the Huber loss of the calibration, in noise σ.
+pub const HUBER_C: f64 = 3.0;
+
+/// Huber loss in least-squares form: ψ(r)² = r² for |r| ≤ c, 2c|r| − c² beyond, so that a
+/// window where the replayed wheel locks (a residual of tens of σ over 0.2 s) pulls like its
+/// absolute value, not its square, and cannot hide the parameters' own signal.
+pub fn huber(r: f64, c: f64) -> f64 {
+    let a = r.abs();
+    if a <= c {
+        r
+    } else {
+        r.signum() * (2.0 * c * a - c * c).sqrt()
+    }
+}
+
 /// The whitened residual function of the nominal calibration.
 fn cal_residuals<'a>(
     case: &'a Case,
@@ -982,7 +997,7 @@ fn cal_residuals<'a>(
                 let k = sensors::output_index(ch).expect("output");
                 if let (Some(res), Some(m)) = (&a.series.resid[k], &a.series.meas[k]) {
                     let s = sigma(ch, m);
-                    r.extend(res.iter().step_by(2).map(|v| v / s));
+                    r.extend(res.iter().step_by(2).map(|v| huber(v / s, HUBER_C)));
                 }
             }
             Ok(r)
