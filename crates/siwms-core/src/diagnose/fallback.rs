@@ -172,7 +172,12 @@ pub(crate) fn fallback(case: &Case, analysed: &[Analysed]) -> Result<Vec<Equatio
             r2_heldout: cv.r2_pooled,
             min_fold_r2: cv.min_fold_r2,
             terms: cv.fit.support.clone(),
-            coefficients: cv.fit.coefficients.clone(),
+            coefficients: cv
+                .fit
+                .support_index
+                .iter()
+                .map(|i| cv.fit.coefficients[*i])
+                .collect(),
             validated: validated(cv.r2_pooled, cv.min_fold_r2, &Thresholds::default()),
         });
     }

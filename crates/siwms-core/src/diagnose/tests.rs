@@ -536,3 +536,20 @@ fn injected_brake_lag_is_localised_in_the_wheel_and_longitudinal_channels_while_
         "{top:?}"
     );
 }
+
+#[test]
+fn out_of_library_progressive_spring_is_unexplained_not_a_library_effect() {
+    // A cubic hardening of the suspension spring (not in the library): the gap is significant,
+    // no library effect may be accepted, and the report says where the gap lies.
+    let (case, _) = case_from(&small_case_toml(
+        "progressive_spring = { k3_n_per_m3 = 2e8 }",
+    ));
+    let d = diagnose(&case, &DiagnoseOptions::default()).unwrap();
+    print_report(&d.report);
+    assert_eq!(d.report.status, "unexplained", "{:?}", d.report.effects);
+    assert!(d.report.effects.is_empty());
+    assert!(!d.report.localisation.is_empty());
+    assert!(d.report.candidates.iter().all(|c| c.accepted == Some(false)));
+    // The fallback looked at every equation it has data for.
+    assert!(!d.report.fallback.is_empty());
+}
