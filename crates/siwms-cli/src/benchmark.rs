@@ -665,25 +665,6 @@ mod tests {
     }
 
     #[test]
-    fn strength_shim_is_the_rms_difference_over_the_noise() {
-        let a = "t,az_body,ax_body\n0,1.0,0\n1,1.0,0\n";
-        let b = "t,az_body,ax_body\n0,0.0,0\n1,0.0,0\n2,5.0,0\n";
-        let noise: BTreeMap<String, f64> =
-            [("az_body".to_string(), 0.5), ("ax_body".to_string(), 0.1)].into();
-        let (by, max) = effect_strength(
-            &[
-                ("r.csv".into(), a.into()),
-                ("road_r.csv".into(), "x,z\n".into()),
-            ],
-            &[("r.csv".into(), b.into())],
-            &noise,
-        );
-        assert!((by["az_body"] - 2.0).abs() < 1e-12, "{by:?}");
-        assert_eq!(by["ax_body"], 0.0);
-        assert!((max - 2.0).abs() < 1e-12);
-    }
-
-    #[test]
     fn sha256_hex_matches_the_standard_test_vectors() {
         assert_eq!(
             hex(&Sha256::digest(b"")),

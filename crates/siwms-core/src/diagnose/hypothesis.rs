@@ -73,6 +73,20 @@ impl Default for HypOptions {
 /// Residual vector layout of one run: (channel index, length) segments in order.
 type Layout = Vec<(usize, usize)>;
 
+/// The whitened residual of one run and its layout.
+type RunResid = (Vec<f64>, Layout);
+
+/// A tested hypothesis: its report entry, fitted model, per-run residuals and energy.
+type Tested = (EffectEntry, Model, Vec<RunResid>, f64);
+
+/// Whether `o` is None or satisfies `f` (Option::is_none_or needs Rust 1.82; MSRV 1.80).
+fn none_or<T>(o: Option<&T>, f: impl FnOnce(&T) -> bool) -> bool {
+    match o {
+        None => true,
+        Some(v) => f(v),
+    }
+}
+
 /// The whitened residuals of the fits.
 pub(crate) struct Fitter<'a> {
     case: &'a Case,
@@ -523,8 +537,7 @@ pub(crate) fn test_effects(
                 } else {
                     // Per-run phase: the best of four for each run.
                     let phases = [0.0, 0.5, 1.0, -0.5].map(|f| f * core::f64::consts::PI);
-                    let mut best_k: Vec<Option<(f64, f64, (Vec<f64>, Layout))>> =
-                        vec![None; n_runs];
+                    let mut best_k: Vec<Option<(f64, f64, RunResid)>> = vec![None; n_runs];
                     for ph in phases {
                         let ev = screen_value(id, g, n_runs, &vec![ph; n_runs]);
                         let mut m = model.clone();
@@ -534,7 +547,7 @@ pub(crate) fn test_effects(
                         };
                         for (k, rk) in r.into_iter().enumerate() {
                             let e = super::signal::energy(&rk.0);
-                            if best_k[k].as_ref().is_none_or(|b| e < b.0) {
+                            if none_or(best_k[k].as_ref(), |b| e < b.0) {
                                 best_k[k] = Some((e, ph, rk));
                             }
                         }
@@ -542,8 +555,7 @@ pub(crate) fn test_effects(
                     if best_k.iter().any(|b| b.is_none()) {
                         continue;
                     }
-                    let best_k: Vec<(f64, f64, (Vec<f64>, Layout))> =
-                        best_k.into_iter().flatten().collect();
+                    let best_k: Vec<(f64, f64, RunResid)> = best_k.into_iter().flatten().collect();
                     let ph: Vec<f64> = best_k.iter().map(|x| x.1).collect();
                     (
                         screen_value(id, g, n_runs, &ph),
@@ -552,7 +564,7 @@ pub(crate) fn test_effects(
                 };
                 let e1 = sse(&r_g);
                 let score = (e0 - e1) / e0.max(1e-300);
-                if best.as_ref().is_none_or(|b| score > b.score) {
+                if none_or(best.as_ref(), |b| score > b.score) {
                     best = Some(Screen {
                         id,
                         start: ev.clone(),
@@ -578,7 +590,7 @@ pub(crate) fn test_effects(
                         let main = id
                             .from_strength(alpha * id.strength_of(g))
                             .clamp(spec.lo, spec.hi);
-                        if pred > 0.0 && best.as_ref().is_none_or(|b| pred > b.score) {
+                        if pred > 0.0 && none_or(best.as_ref(), |b| pred > b.score) {
                             let mut start = ev.clone();
                             start.values[0] = main;
                             best = Some(Screen {
@@ -609,7 +621,7 @@ pub(crate) fn test_effects(
             break;
         }
         // 2–3. Joint fit and tests of each shortlisted effect.
-        let mut tested: Vec<(EffectEntry, Model, Vec<(Vec<f64>, Layout)>, f64)> = Vec::new();
+        let mut tested: Vec<Tested> = Vec::new();
         for s in &shortlist {
             let mut ids_h: Vec<EffectId> = model.effects.iter().map(|e| e.id).collect();
             ids_h.push(s.id);

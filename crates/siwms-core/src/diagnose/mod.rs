@@ -290,11 +290,15 @@ fn order_cells(
         let mut fmin = f64::INFINITY;
         let mut fmax: f64 = 0.0;
         for a in analysed {
-            let Some(r) = &a.series.resid[c] else { continue };
+            let Some(r) = &a.series.resid[c] else {
+                continue;
+            };
             let Some(run) = case.runs.iter().find(|x| x.id == a.series.id) else {
                 continue;
             };
-            let Some(w) = run.col("omega_wheel") else { continue };
+            let Some(w) = run.col("omega_wheel") else {
+                continue;
+            };
             let t = &a.series.t;
             let (Ok(m), Ok(nz)) = (
                 orders::order_map(t, w, r, &ORDERS, ORDER_REL_BW),
@@ -1590,7 +1594,13 @@ pub fn markdown(r: &Report) -> String {
             let _ = writeln!(
                 s,
                 "| {} | {}× | {:.1}–{:.1} | {:.1} | {:.3} | {} |",
-                o.channel, o.order, o.band_hz[0], o.band_hz[1], o.ratio_to_noise, o.share_of_residual, o.significant
+                o.channel,
+                o.order,
+                o.band_hz[0],
+                o.band_hz[1],
+                o.ratio_to_noise,
+                o.share_of_residual,
+                o.significant
             );
         }
         s.push('\n');

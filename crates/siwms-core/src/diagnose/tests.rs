@@ -126,7 +126,11 @@ fn null_case_recovers_parameters_and_flags_nothing() {
     assert_eq!(d.report.format, "siwms-diagnosis/1");
     // Part 2: nothing accepted (candidates may have been tested and rejected).
     assert!(d.report.effects.is_empty(), "{:?}", d.report.effects);
-    assert!(d.report.candidates.iter().all(|c| c.accepted == Some(false)));
+    assert!(d
+        .report
+        .candidates
+        .iter()
+        .all(|c| c.accepted == Some(false)));
     assert_eq!(d.report.gap_before, d.report.gap_after);
 }
 
@@ -549,7 +553,11 @@ fn out_of_library_progressive_spring_is_unexplained_not_a_library_effect() {
     assert_eq!(d.report.status, "unexplained", "{:?}", d.report.effects);
     assert!(d.report.effects.is_empty());
     assert!(!d.report.localisation.is_empty());
-    assert!(d.report.candidates.iter().all(|c| c.accepted == Some(false)));
+    assert!(d
+        .report
+        .candidates
+        .iter()
+        .all(|c| c.accepted == Some(false)));
     // The fallback looked at every equation it has data for.
     assert!(!d.report.fallback.is_empty());
 }
