@@ -63,7 +63,7 @@ impl Default for HypOptions {
             min_delta_bic: 10.0,
             min_heldout_shrink: 0.05,
             bootstrap: 399,
-            fit_iters: 12,
+            fit_iters: 8,
             seed: 0xD1A6,
             min_screen: 1e-3,
         }
