@@ -44,10 +44,43 @@
 //!
 //! ## Effect strength
 //!
-//! With any effect configured, [`generate`] simulates every run a second time without effects
-//! (same seeds, no noise) and reports in [`GeneratedCase::strength_by_channel`] the RMS of the
-//! noise-free difference over all runs (common samples; z_susp with each series' mean removed)
-//! divided by the channel's declared `noise_rms`.
+//! The size of an effect's *isolated* signal relative to the noise, as the diagnosis can see
+//! it: [`GeneratedCase::strength_by_channel`] is RMS(d) / `noise_rms` by channel, d the
+//! noise-free with-effect output minus an effect-free twin's, over all samples of all runs.
+//! The twin depends on the manoeuvre:
+//!
+//! - **`constant_speed`, `coast_down`** (no feedback loop): the whole run simulated a second
+//!   time without effects (same seeds, no noise); z_susp with each series' mean removed.
+//! - **`abs_braking`: windowed, input-matched twin.** A whole-run twin runs its own closed-loop
+//!   ABS, so any effect on the wheel dynamics changes the whole ABS cycling history and the
+//!   difference is dominated by *different ABS cycling*, not by the effect. The diagnosis instead replays the *recorded*
+//!   command `T_brake_cmd` and motor torque open loop, re-initialised every 0.2 s. So the
+//!   with-effect run logs, at every fine step, its ABS command (the value written as
+//!   `T_brake_cmd`) and its motor torque T_IWM, and at every window start (t = 0 for the
+//!   cruise before the onset, then every [`STRENGTH_WINDOW_S`] = 0.2 s from the onset to the end)
+//!   its full plant state y (28 states). Per window, the effect-free plant (raw road, no truth
+//!   effect, no UEMF, the SRM replaced by its logged torque; same fine step, RK4) starts from
+//!   that y and is driven by [`Phase::Prescribed`] { t_cal = command, t_rotor = T_IWM } (cruise:
+//!   the drive torque), both linear between the logged fine steps. Effect states that are not
+//!   plant states (LuGre bristles, lag line, tone ring, accelerometer low-pass) are absent in
+//!   the twin. The declared sensor bandwidths run in both: the with-effect run carries an
+//!   effect-free copy of the bandwidth filters (fed with its plant outputs before any
+//!   sensor-stage effect) and the twin's filters start from that copy at the window start, so
+//!   a sensor-stage effect (accel_lowpass, wheel_speed_quantization) measures exactly its
+//!   direct filtered-minus-unfiltered signal (the plant is untouched). z_susp compares the
+//!   changes from the window start. Cost: about one more pass of the braking phase (the
+//!   pre-roll is not repeated).
+//!
+//! The windows cut the chaotic drift of the closed loop, but not the open-loop wheel dynamics:
+//! beyond the friction peak the wheel slip is unstable without the ABS, so an effect that
+//! changes the wheel torque balance (brake lag, ripple, strut friction through F_z) grows
+//! within a window in the twin just as it does in the diagnosis' replay; on braking runs such
+//! effects can measure *more* than with the whole-run twin. The full-state restart also costs
+//! something for effects that shift the loaded equilibrium of a stiff mode: with
+//! `bearing_clearance` the braking load deflects the Hertzian bearing differently from k_bear,
+//! so each window starts the twin's rotor off its own equilibrium and the bearing mode rings
+//! (az_axle), which the diagnosis' replay (it re-initialises only v_vehicle and omega_wheel)
+//! does not see.
 
 pub mod effects;
 
@@ -167,6 +200,10 @@ struct TruthSystem<'p, 'r, 'f> {
     /// Steps ending at or after this time are not recorded (the brake-onset sample belongs to
     /// the braking phase), s.
     rec_until: f64,
+    /// Fine steps per strength window in the braking phase (0: no windows recorded).
+    n_w: u64,
+    /// Fine steps taken in the braking phase.
+    steps: u64,
 }
 
 impl<'p, 'r, 'f> TruthSystem<'p, 'r, 'f> {
@@ -188,6 +225,8 @@ impl<'p, 'r, 'f> TruthSystem<'p, 'r, 'f> {
             rec,
             dt,
             rec_until,
+            n_w: 0,
+            steps: 0,
         }
     }
 
@@ -239,14 +278,38 @@ impl<'p, 'r, 'f> TruthSystem<'p, 'r, 'f> {
         }
     }
 
-    /// Feeds the sensor stage with the state at `t` (records a row on the output grid).
+    /// Feeds the sensor stage with the state at `t` (records a row on the output grid) and,
+    /// with a twin log, logs the inputs (ABS command, motor torque) of the state.
     fn record(&mut self, t: f64, y: &[f64; N]) {
-        if t > self.rec_until - 0.5 * self.dt {
+        let active = t <= self.rec_until - 0.5 * self.dt;
+        if !active && self.rec.log.is_none() {
             return;
         }
         let mut dy = [0.0; N];
         let (s, cmd) = self.eval(t, y, &mut dy);
-        self.rec.on(t, y, &dy, &s, cmd);
+        if let Some(log) = &mut self.rec.log {
+            if t >= -0.5 * self.dt {
+                log.inputs.push([t, cmd, s.t_iwm]);
+            }
+        }
+        if active {
+            self.rec.on(t, y, &dy, &s, cmd);
+        }
+    }
+
+    /// Opens a strength window at the state `y` at `t` (after [`Self::record`] of that state).
+    fn snapshot(&mut self, t: f64, y: &[f64; N], braking: bool) {
+        if let Some(log) = &mut self.rec.log {
+            log.windows.push(WindowStart {
+                t0: t,
+                y: *y,
+                braking,
+                bw: log.shadow_bw,
+                eff_out: log.last_eff,
+                twin_out: log.last_shadow,
+                i0: log.inputs.len().saturating_sub(1),
+            });
+        }
     }
 }
 
@@ -263,6 +326,12 @@ impl OdeSystem<N> for TruthSystem<'_, '_, '_> {
         }
         self.push_command(t, y);
         self.record(t, y);
+        if self.n_w > 0 && matches!(self.inner.phase, Phase::Braking) {
+            self.steps += 1;
+            if self.steps % self.n_w == 0 {
+                self.snapshot(t, y, true);
+            }
+        }
         changed || self.held.lugre.is_some() || self.held.line.is_some()
     }
 }
@@ -422,12 +491,17 @@ pub struct GeneratedCase {
     pub files: Vec<(String, String)>,
     /// The reality's perturbed parameters (key, value), for tests.
     pub truth: Vec<(String, f64)>,
-    /// RMS of the noise-free effect signal (with-effect minus without-effect truth, same seeds,
-    /// no noise) over all runs, divided by the channel's declared noise_rms, by channel
-    /// (channels with noise_rms = 0 or absent skipped; z_susp compared after removing each
-    /// series' mean). Dimensionless. Empty when strength was not computed.
+    /// RMS of the noise-free isolated effect signal over all samples of all runs, divided by
+    /// the channel's declared noise_rms (same unit as the channel), by channel; dimensionless.
+    /// The signal is the with-effect output minus an effect-free twin's (same seeds, no noise):
+    /// on constant_speed / coast_down runs the whole run without effects (z_susp with each
+    /// series' mean removed); on abs_braking runs, per 0.2 s window, the effect-free plant from
+    /// the with-effect state at the window start driven open loop by the with-effect run's
+    /// recorded command and motor torque, as the diagnosis replays it (z_susp: changes from the
+    /// window start), see the module docs for why. Channels with noise_rms = 0 or absent are
+    /// skipped. Empty when strength was not computed.
     pub strength_by_channel: BTreeMap<String, f64>,
-    /// Max over channels of strength_by_channel (0 for no effect).
+    /// Max over channels of strength_by_channel (dimensionless, 0 for no effect).
     pub strength: f64,
 }
 
@@ -446,10 +520,48 @@ struct Recorder {
     z_offset: f64,
     rows: Vec<Row>,
     x_t0: Option<f64>,
+    /// What the windowed strength twin needs (abs_braking runs with strength only).
+    log: Option<TwinLog>,
+}
+
+/// The record of a with-effect abs_braking run for its windowed effect-free twin.
+#[derive(Debug, Clone)]
+struct TwinLog {
+    /// The effect-free sensor stage (declared bandwidths only, no accelerometer low-pass, no
+    /// tone ring) run on the with-effect plant, in step with the recorded one.
+    shadow_bw: [Option<FirstOrder>; 7],
+    /// Last recorded (noise-free) outputs of the with-effect sensor stage.
+    last_eff: [f64; 7],
+    /// Last outputs of the effect-free sensor stage on the with-effect plant.
+    last_shadow: [f64; 7],
+    /// (t s, ABS command `T_brake_cmd` N·m, motor torque T_IWM N·m) at every fine step from
+    /// t = 0 (two entries at the brake onset: the cruise's, then the braking phase's).
+    inputs: Vec<[f64; 3]>,
+    /// The window starts, in time order.
+    windows: Vec<WindowStart>,
+}
+
+/// The with-effect run at the start of a strength window.
+#[derive(Debug, Clone)]
+struct WindowStart {
+    /// Start time, s.
+    t0: f64,
+    /// Plant state.
+    y: [f64; N],
+    /// Braking (driven by the command) or the cruise before the onset (drive torque).
+    braking: bool,
+    /// Effect-free bandwidth filters (states after the sample at `t0`).
+    bw: [Option<FirstOrder>; 7],
+    /// With-effect outputs at `t0`.
+    eff_out: [f64; 7],
+    /// Effect-free outputs at `t0` (from `bw`).
+    twin_out: [f64; 7],
+    /// Index in [`TwinLog::inputs`] of the entry at `t0`.
+    i0: usize,
 }
 
 impl Recorder {
-    fn make(gen: &GenConfig, eff: &Effects, fine_dt: f64) -> Self {
+    fn make(gen: &GenConfig, eff: &Effects, fine_dt: f64, twin_log: bool) -> Self {
         let mut bw = [None; 7];
         for (i, name) in OUTPUTS.iter().enumerate() {
             let s = sensor_spec(&gen.sensors, name);
@@ -475,6 +587,13 @@ impl Recorder {
             z_offset: 0.012,
             rows: Vec::new(),
             x_t0: None,
+            log: twin_log.then(|| TwinLog {
+                shadow_bw: bw,
+                last_eff: [0.0; 7],
+                last_shadow: [0.0; 7],
+                inputs: Vec::new(),
+                windows: Vec::new(),
+            }),
         }
     }
 
@@ -507,6 +626,16 @@ impl Recorder {
                 x = f.step(x);
             }
             v[i] = x;
+        }
+        if let Some(log) = &mut self.log {
+            log.last_eff = v;
+            for i in 0..7 {
+                let x = if i == 1 { omega } else { raw[i] };
+                log.last_shadow[i] = match &mut log.shadow_bw[i] {
+                    Some(f) => f.step(x),
+                    None => x,
+                };
+            }
         }
         let t_next = self.k as f64 * self.dt_out;
         if (t - t_next).abs() <= 0.5 * self.fine_dt {
@@ -598,9 +727,16 @@ pub fn generate_with(gen: &GenConfig, compute_strength: bool) -> Result<Generate
             .seed
             .wrapping_mul(0x9E37_79B9_7F4A_7C15)
             .wrapping_add(1 + k as u64 + 1000 * run.noise_seed);
-        let out = simulate_run(gen, &gen.effects, &base, mu_scale, run)?;
-        if with_strength {
-            let null = simulate_run(gen, &Effects::default(), &base, mu_scale, run)?;
+        let out = simulate_run(gen, &gen.effects, &base, mu_scale, run, with_strength)?;
+        if let Some(w) = &out.windowed {
+            for i in 0..7 {
+                if noise[i] > 0.0 {
+                    acc[i].0 += w[i].0;
+                    acc[i].1 += w[i].1;
+                }
+            }
+        } else if with_strength {
+            let null = simulate_run(gen, &Effects::default(), &base, mu_scale, run, false)?;
             accumulate_strength(&mut acc, &out.rows, &null.rows, &noise);
         }
         let csv = write_csv(&out.rows, &noise, seed);
@@ -700,15 +836,209 @@ fn write_csv(rows: &[Row], noise: &[f64; 7], seed: u64) -> String {
 struct RunOut {
     rows: Vec<Row>,
     road_csv: Option<String>,
+    /// abs_braking runs with a twin log: (Σ d², samples) by channel of the isolated signal
+    /// against the windowed, input-matched effect-free twin ([`windowed_sums`]).
+    windowed: Option<[(f64, usize); 7]>,
 }
 
-/// Simulates one run of the reality with the effects `eff`.
+/// Length of the strength windows of abs_braking runs, s: the diagnosis' multiple-shooting
+/// window (`replay.window_s`).
+pub const STRENGTH_WINDOW_S: f64 = 0.2;
+
+/// The effect-free plant of a strength window, driven open loop by the with-effect run's
+/// logged inputs (the diagnosis' view: [`Phase::Prescribed`] with the ABS command and the
+/// motor torque, no ABS, no SRM electromagnetics, no truth effect), with the declared sensor
+/// bandwidths.
+struct TwinSys<'p, 'r, 'a> {
+    plant: &'p Plant<'r>,
+    /// (t s, command N·m, T_IWM N·m) by fine step, linearly interpolated.
+    inputs: &'a [[f64; 3]],
+    hint: usize,
+    /// Braking window (command-driven) or the cruise (drive torque `t_drive`).
+    braking: bool,
+    /// Cruise drive torque, N·m.
+    t_drive: f64,
+    bw: [Option<FirstOrder>; 7],
+    z_offset: f64,
+    dt_out: f64,
+    fine_dt: f64,
+    /// Rows at or after this time belong to the next window, s.
+    t_stop: f64,
+    /// (row index, outputs) on the output grid.
+    out: Vec<(usize, [f64; 7])>,
+}
+
+impl TwinSys<'_, '_, '_> {
+    /// (command, motor torque) at `t`, linear between the logged fine steps, held beyond.
+    #[inline]
+    fn inputs_at(&mut self, t: f64) -> (f64, f64) {
+        let x = self.inputs;
+        let n = x.len();
+        if n == 0 {
+            return (0.0, 0.0);
+        }
+        let mut j = self.hint.min(n - 1);
+        while j + 1 < n && x[j + 1][0] < t {
+            j += 1;
+        }
+        while j > 0 && x[j][0] > t {
+            j -= 1;
+        }
+        self.hint = j;
+        if j + 1 >= n || x[j][0] >= t {
+            return (x[j][1], x[j][2]);
+        }
+        let (a, b) = (x[j], x[j + 1]);
+        let span = b[0] - a[0];
+        if span <= 0.0 {
+            return (b[1], b[2]);
+        }
+        let w = (t - a[0]) / span;
+        (a[1] + w * (b[1] - a[1]), a[2] + w * (b[2] - a[2]))
+    }
+
+    #[inline]
+    fn phase(&mut self, t: f64) -> Phase {
+        let (cmd, t_iwm) = self.inputs_at(t);
+        if self.braking {
+            Phase::Prescribed {
+                t_cal: cmd.max(0.0),
+                t_rotor: t_iwm,
+            }
+        } else {
+            Phase::PreRoll {
+                t_drive: self.t_drive + t_iwm,
+            }
+        }
+    }
+}
+
+impl OdeSystem<N> for TwinSys<'_, '_, '_> {
+    #[inline]
+    fn rhs(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+        let ph = self.phase(t);
+        self.plant.evaluate_extra(
+            ph,
+            t,
+            y,
+            &[0.0; crate::srm::N_PHASES],
+            &ExtraForces::ZERO,
+            dy,
+        );
+    }
+
+    fn after_step(&mut self, t: f64, y: &mut [f64; N]) -> bool {
+        let ph = self.phase(t);
+        let mut dy = [0.0; N];
+        let s = self.plant.evaluate_extra(
+            ph,
+            t,
+            y,
+            &[0.0; crate::srm::N_PHASES],
+            &ExtraForces::ZERO,
+            &mut dy,
+        );
+        let raw = [
+            y[idx::X_S + idx::VEL],
+            y[idx::TH_MR + idx::VEL],
+            dy[idx::Z_S + idx::VEL],
+            dy[idx::X_S + idx::VEL],
+            s.f_cz,
+            y[idx::Z_MS] - y[idx::Z_S] + self.z_offset,
+            dy[idx::Z_MS + idx::VEL],
+        ];
+        let mut v = [0.0; 7];
+        for i in 0..7 {
+            v[i] = match &mut self.bw[i] {
+                Some(f) => f.step(raw[i]),
+                None => raw[i],
+            };
+        }
+        if t < self.t_stop - 0.5 * self.fine_dt {
+            let k = (t / self.dt_out).round();
+            if k >= 0.0 && (t - k * self.dt_out).abs() <= 0.5 * self.fine_dt {
+                self.out.push((k as usize, v));
+            }
+        }
+        false
+    }
+}
+
+/// The isolated effect signal of an abs_braking run: for every window of the with-effect run
+/// (the cruise before the onset, then every [`STRENGTH_WINDOW_S`] from the onset to the end),
+/// the effect-free `twin` plant (same fine step, RK4) from the with-effect state at the window
+/// start, driven by the logged command and motor torque, with the declared sensor bandwidths
+/// started from the effect-free filter states of the with-effect run; returns (Σ d², samples)
+/// by channel of d = with-effect − twin output (z_susp: changes from the window start).
+fn windowed_sums(
+    twin: &Plant<'_>,
+    rec: &Recorder,
+    t_drive: f64,
+    t_end: f64,
+) -> Result<[(f64, usize); 7]> {
+    let mut acc = [(0.0f64, 0usize); 7];
+    let Some(log) = &rec.log else {
+        return Ok(acc);
+    };
+    let method = Method::Rk4 { dt: rec.fine_dt };
+    let quiet = &mut |_s: &StepView<'_, N>| ControlFlow::Continue(());
+    for (m, w) in log.windows.iter().enumerate() {
+        let (t1, t_stop) = match log.windows.get(m + 1) {
+            Some(next) => (next.t0, next.t0),
+            None => (t_end, f64::INFINITY),
+        };
+        if t1 <= w.t0 + 0.5 * rec.fine_dt {
+            continue;
+        }
+        let mut sys = TwinSys {
+            plant: twin,
+            inputs: &log.inputs,
+            hint: w.i0,
+            braking: w.braking,
+            t_drive,
+            bw: w.bw,
+            z_offset: rec.z_offset,
+            dt_out: rec.dt_out,
+            fine_dt: rec.fine_dt,
+            t_stop,
+            out: Vec::new(),
+        };
+        let k0 = (w.t0 / rec.dt_out).round();
+        if k0 >= 0.0 && (w.t0 - k0 * rec.dt_out).abs() <= 0.5 * rec.fine_dt {
+            sys.out.push((k0 as usize, w.twin_out));
+        }
+        let no_event = None::<&mut Event<fn(f64, &[f64; N]) -> f64>>;
+        integrate::integrate(&method, &mut sys, w.t0, &w.y, t1, no_event, quiet)?;
+        for (k, v) in &sys.out {
+            let Some(r) = rec.rows.get(*k) else {
+                continue;
+            };
+            if (r[0] - *k as f64 * rec.dt_out).abs() > 0.5 * rec.fine_dt {
+                continue;
+            }
+            for i in 0..7 {
+                let d = if i == 5 {
+                    (r[1 + i] - w.eff_out[i]) - (v[i] - w.twin_out[i])
+                } else {
+                    r[1 + i] - v[i]
+                };
+                acc[i].0 += d * d;
+                acc[i].1 += 1;
+            }
+        }
+    }
+    Ok(acc)
+}
+
+/// Simulates one run of the reality with the effects `eff`; with `twin` on an abs_braking run,
+/// also its windowed effect-free twin ([`windowed_sums`]).
 fn simulate_run(
     gen: &GenConfig,
     eff: &Effects,
     base: &Config,
     mu_scale: f64,
     run: &GenRun,
+    twin: bool,
 ) -> Result<RunOut> {
     let mut cfg = base.clone();
     cfg.scenario.v0_kmh = run.v0_kmh;
@@ -769,18 +1099,23 @@ fn simulate_run(
         _ => 0.0,
     };
     let rec_until = if braking { cruise_end } else { f64::INFINITY };
+    let logging = twin && braking;
     let mut sys = TruthSystem::new(
         &plant,
         &forces,
         pre,
         &ic.y0,
         Held::new(eff, dt),
-        Recorder::make(gen, eff, dt),
+        Recorder::make(gen, eff, dt, logging),
         dt,
         rec_until,
     );
     let out = integrate::integrate(&method, &mut sys, -t_pre, &ic.y0, 0.0, no_event, quiet)?;
     let mut y = out.y;
+    let mut t_end = 0.0;
+    if cruise_end > 0.0 {
+        sys.snapshot(0.0, &y, false);
+    }
     let (mut held, mut rec) = (sys.held, sys.rec);
     if cruise_end > 0.0 {
         let no_event = None::<&mut Event<fn(f64, &[f64; N]) -> f64>>;
@@ -811,7 +1146,11 @@ fn simulate_run(
         );
         sys.push_command(cruise_end, &y);
         sys.record(cruise_end, &y);
-        integrate::integrate(
+        if logging {
+            sys.n_w = ((STRENGTH_WINDOW_S / dt).round() as u64).max(1);
+            sys.snapshot(cruise_end, &y, true);
+        }
+        let out = integrate::integrate(
             &method,
             &mut sys,
             cruise_end,
@@ -820,6 +1159,7 @@ fn simulate_run(
             Some(&mut event),
             quiet,
         )?;
+        t_end = out.t;
         rec = sys.rec;
     } else if run.manoeuvre == "coast_down" {
         let ph = Phase::Prescribed {
@@ -855,9 +1195,22 @@ fn simulate_run(
             Some(s)
         }
     };
+    let windowed = if logging {
+        // The effect-free plant as the diagnosis sees it: raw road, no SRM (its torque is an
+        // input), no UEMF, no truth effect.
+        let mut tcfg = cfg.clone();
+        tcfg.scenario.motor = MotorMode::Unpowered;
+        tcfg.motor.uemf = false;
+        let mut tp = Plant::new(&tcfg, &road)?;
+        tp.friction.c1 *= mu_scale;
+        Some(windowed_sums(&tp, &rec, ic.t_drive, t_end)?)
+    } else {
+        None
+    };
     Ok(RunOut {
         rows: rec.rows,
         road_csv,
+        windowed,
     })
 }
 
@@ -1076,6 +1429,176 @@ motor_on = true
         });
         assert!(text.is_ok(), "{:?}", text.err());
         assert_eq!(cfg.effects.ids().len(), 11);
+    }
+
+    /// The whole-run twin's strength (the definition before the windowed one) by channel.
+    fn whole_run_strength(g: &GenConfig) -> BTreeMap<String, f64> {
+        let (base, mu, _) = g.truth_params().unwrap();
+        let noise: [f64; 7] =
+            core::array::from_fn(|i| sensor_spec(&g.sensors, OUTPUTS[i]).noise_rms.unwrap_or(0.0));
+        let mut acc = [(0.0, 0); 7];
+        for run in &g.run {
+            let a = simulate_run(g, &g.effects, &base, mu, run, false).unwrap();
+            let b = simulate_run(g, &Effects::default(), &base, mu, run, false).unwrap();
+            accumulate_strength(&mut acc, &a.rows, &b.rows, &noise);
+        }
+        OUTPUTS
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| noise[*i] > 0.0)
+            .map(|(i, n)| {
+                (
+                    (*n).to_string(),
+                    (acc[i].0 / acc[i].1 as f64).sqrt() / noise[i],
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn windowed_strength_of_a_tiny_brake_lag_is_small() {
+        let tiny = generate(&config(
+            "brake_lag = { tau_s = 5e-4, dead_time_s = 1e-4 }",
+            BRAKE,
+        ))
+        .unwrap();
+        let big = generate(&config(
+            "brake_lag = { tau_s = 0.02, dead_time_s = 0.0 }",
+            BRAKE,
+        ))
+        .unwrap();
+        let old = whole_run_strength(&config(
+            "brake_lag = { tau_s = 5e-4, dead_time_s = 1e-4 }",
+            BRAKE,
+        ));
+        eprintln!(
+            "tiny {:?}\nbig {:?}\ntiny (whole-run twin) {old:?}",
+            tiny.strength_by_channel, big.strength_by_channel
+        );
+        // Input-matched, the lag's signal is linear in its delay (≈ 2τ + dead time: 1.1 ms
+        // against 40 ms, and a bare fine-step hold measures ≈ 0.01): no chaotic ABS drift. The
+        // tiny lag still moves omega_wheel / ax_body by ≈ 2 noise RMS on this stop (measured
+        // 2.05), so it stays above the brief's 1.5.
+        assert!(tiny.strength < 3.0, "{}", tiny.strength);
+        assert!(
+            tiny.strength < 0.2 * big.strength,
+            "{} vs {}",
+            tiny.strength,
+            big.strength
+        );
+    }
+
+    #[test]
+    fn windowed_strength_of_a_null_braking_case_is_zero() {
+        let a = generate(&config("", BRAKE)).unwrap();
+        assert_eq!(a.strength, 0.0);
+        assert_eq!(a.strength_by_channel.len(), 7);
+        assert!(a.strength_by_channel.values().all(|v| *v == 0.0));
+        // An effect that does not act runs the windowed twin: its floor (linear interpolation of
+        // the logged inputs between fine steps) is far below any visible effect.
+        let b = generate(&config("brake_torque_ripple = { amplitude = 0.0 }", BRAKE)).unwrap();
+        assert!(b.strength < 1e-2, "{:?}", b.strength_by_channel);
+    }
+
+    #[test]
+    fn windowed_strength_of_sensor_effects_is_their_direct_signal() {
+        for (eff, ch) in [
+            ("accel_lowpass = { fc_hz = 20.0 }", "az_body"),
+            ("accel_lowpass = { fc_hz = 20.0 }", "ax_body"),
+            (
+                "wheel_speed_quantization = { teeth = 48, latency_s = 0.002 }",
+                "omega_wheel",
+            ),
+        ] {
+            let g = config(eff, BRAKE);
+            let windowed = generate(&g).unwrap().strength_by_channel[ch];
+            // Sensor-stage effects leave the plant alone: the whole-run twin is the direct
+            // filtered-minus-unfiltered (resp. tone-ring-minus-continuous) signal.
+            let direct = whole_run_strength(&g)[ch];
+            eprintln!("{eff} {ch}: windowed {windowed}, direct {direct}");
+            assert!(direct > 1.0, "{direct}");
+            assert!(
+                (windowed / direct - 1.0).abs() < 0.05,
+                "{eff} {ch}: {windowed} vs {direct}"
+            );
+        }
+    }
+
+    #[test]
+    fn windowed_strength_costs_at_most_one_and_a_half_generations() {
+        let g = config("brake_lag = { tau_s = 0.02 }", BRAKE);
+        let best = |strength: bool| {
+            (0..2)
+                .map(|_| {
+                    let t = std::time::Instant::now();
+                    generate_with(&g, strength).unwrap();
+                    t.elapsed().as_secs_f64()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let plain = best(false);
+        let with = best(true);
+        eprintln!("generation {plain:.3} s, with strength {with:.3} s");
+        assert!(with - plain <= 1.5 * plain, "{plain} s, {with} s");
+    }
+
+    /// Old (whole-run twin) and new strength of single effects at the defaults of
+    /// params/diagnose/all_effects.toml (`--ignored --nocapture`, about a minute).
+    #[test]
+    #[ignore]
+    fn strength_table_all_effects_defaults() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../params/diagnose/all_effects.toml"
+        ))
+        .unwrap();
+        let effects = [
+            "brake_lag = { tau_s = 0.03, dead_time_s = 0.008 }",
+            "brake_lag = { tau_s = 4.7e-4, dead_time_s = 1.2e-4 }",
+            "accel_lowpass = { fc_hz = 20.0, zeta = 0.7 }",
+            "susp_friction = { f_c_n = 80.0 }",
+            "damper_asymmetry = { ratio = 2.0 }",
+            "bearing_clearance = { clearance_m = 5e-5 }",
+            "static_eccentricity = { m_e_kgm = 0.002 }",
+            "road_enveloping = { length_m = 0.15 }",
+            "wheel_speed_quantization = { teeth = 48, latency_s = 0.002 }",
+            "uemf = { scale = 1.0 }",
+            "progressive_spring = { k3_n_per_m3 = 5e8 }",
+            "brake_torque_ripple = { amplitude = 0.1, order = 2.0 }",
+        ];
+        let only_brake = std::env::var("ONLY_BRAKE").is_ok();
+        std::thread::scope(|sc| {
+            let hs: Vec<_> = effects
+                .iter()
+                .map(|e| {
+                    let t = text.replace("[effects]", &format!("[effects]\n{e}"));
+                    sc.spawn(move || {
+                        let mut g = GenConfig::from_toml_str(&t).unwrap();
+                        if only_brake {
+                            g.run.truncate(1);
+                        }
+                        let new = generate(&g).unwrap();
+                        let old = whole_run_strength(&g);
+                        let arg = |m: &BTreeMap<String, f64>| {
+                            m.iter()
+                                .fold(("", 0.0f64), |a, (k, v)| if *v > a.1 { (k, *v) } else { a })
+                                .0
+                                .to_string()
+                        };
+                        let om = old.values().fold(0.0f64, |m, v| m.max(*v));
+                        format!(
+                            "| `{e}` | {om:.3} ({}) | {:.3} ({}) |",
+                            arg(&old),
+                            new.strength,
+                            arg(&new.strength_by_channel)
+                        )
+                    })
+                })
+                .collect();
+            for h in hs {
+                eprintln!("{}", h.join().unwrap());
+            }
+        });
     }
 
     #[test]
