@@ -618,6 +618,25 @@ pub(crate) struct Analysed {
     pub summary: RunSummary,
 }
 
+/// `run` with its T_brake_cmd and T_motor delayed by `delay` s (linear interpolation).
+fn shift_command(run: &RunData, delay: f64) -> RunData {
+    let mut r = run.clone();
+    let t = run.t().to_vec();
+    for name in ["T_brake_cmd", "T_motor"] {
+        let Some(k) = reader::channel_index(name) else {
+            continue;
+        };
+        if let Some(Some(x)) = r.columns.get_mut(k) {
+            let orig = x.clone();
+            let mut hint = 0usize;
+            for (i, v) in x.iter_mut().enumerate() {
+                *v = signal::interp(&t, &orig, t[i] - delay, &mut hint);
+            }
+        }
+    }
+    r
+}
+
 /// The sensor-stage effects of `effects` applied to the simulated channel `ch` (after the
 /// declared sensor filter).
 pub(crate) fn sensor_effects(
@@ -683,7 +702,11 @@ pub(crate) fn analyse_run_with(
             // model-form error is not a gap the diagnosis can name).
             let mut fine = case.config.clone();
             fine.tire.n_tr = (fine.tire.n_tr * 2.0).min(400.0);
-            let alt = replay::replay_with(&fine, run, run_index, factors, effects, &o2)?;
+            // The command's timing is known to half a sample only: the refined replay takes
+            // it half a sample late (input-reconstruction floor; near the friction peak the
+            // open-loop wheel amplifies even that).
+            let shifted = shift_command(run, 0.5 * median_dt(run.t()));
+            let alt = replay::replay_with(&fine, &shifted, run_index, factors, effects, &o2)?;
             OUTPUTS
                 .iter()
                 .enumerate()

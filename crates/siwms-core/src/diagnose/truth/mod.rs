@@ -982,6 +982,8 @@ fn windowed_sums(
     };
     let method = Method::Rk4 { dt: rec.fine_dt };
     let quiet = &mut |_s: &StepView<'_, N>| ControlFlow::Continue(());
+    let mut y_twin: Option<[f64; N]> = None;
+    let mut bw_twin = None;
     for (m, w) in log.windows.iter().enumerate() {
         let (t1, t_stop) = match log.windows.get(m + 1) {
             Some(next) => (next.t0, next.t0),
@@ -1007,8 +1009,43 @@ fn windowed_sums(
         if k0 >= 0.0 && (w.t0 - k0 * rec.dt_out).abs() <= 0.5 * rec.fine_dt {
             sys.out.push((k0 as usize, w.twin_out));
         }
+        // The twin carries its own state from window to window and takes only what the
+        // diagnosis' replay takes from the measurements: v and ω (all longitudinal velocities
+        // and both wheel speeds shifted alike), the travelled distance and the kinematic slip.
+        // Restarting it from the with-effect state instead would start an effect-free rotor
+        // off its own equilibrium (e.g. on a Hertzian bearing) and measure the ringing.
+        let y0 = match &y_twin {
+            None => w.y,
+            Some(prev) => {
+                let mut y = *prev;
+                let dv = w.y[idx::X_S + idx::VEL] - y[idx::X_S + idx::VEL];
+                for i in idx::X_T..=idx::X_S {
+                    y[i + idx::VEL] += dv;
+                }
+                let dw = w.y[idx::TH_MR + idx::VEL] - y[idx::TH_MR + idx::VEL];
+                y[idx::TH_T + idx::VEL] += dw;
+                y[idx::TH_MR + idx::VEL] += dw;
+                let dx = w.y[idx::X_S] - y[idx::X_S];
+                for i in idx::X_T..=idx::X_S {
+                    y[i] += dx;
+                }
+                y[idx::LAMBDA_D] = w.y[idx::LAMBDA_D];
+                y
+            }
+        };
         let no_event = None::<&mut Event<fn(f64, &[f64; N]) -> f64>>;
-        integrate::integrate(&method, &mut sys, w.t0, &w.y, t1, no_event, quiet)?;
+        if let Some(bw) = &bw_twin {
+            sys.bw = *bw;
+        }
+        // The twin's own deflection at the window start (z_susp compares changes).
+        let z0_twin = if y_twin.is_some() {
+            y0[idx::Z_MS] - y0[idx::Z_S] + rec.z_offset
+        } else {
+            w.twin_out[5]
+        };
+        let end = integrate::integrate(&method, &mut sys, w.t0, &y0, t1, no_event, quiet)?;
+        y_twin = Some(end.y);
+        bw_twin = Some(sys.bw);
         for (k, v) in &sys.out {
             let Some(r) = rec.rows.get(*k) else {
                 continue;
@@ -1018,7 +1055,7 @@ fn windowed_sums(
             }
             for i in 0..7 {
                 let d = if i == 5 {
-                    (r[1 + i] - w.eff_out[i]) - (v[i] - w.twin_out[i])
+                    (r[1 + i] - w.eff_out[i]) - (v[i] - z0_twin)
                 } else {
                     r[1 + i] - v[i]
                 };
