@@ -263,19 +263,33 @@ fn verify(out: &Path, sealed_text: &str) -> Result<()> {
 /// then reports the ratio as "n/a".
 fn oracle_shrink(case: &Case, key: &Key, reported_first: Option<&str>) -> Option<f64> {
     use siwms_core::diagnose::effects::EffectId;
-    let ids: Vec<EffectId> = key
+    let mut ids: Vec<EffectId> = key
         .effects
         .iter()
         .filter_map(|e| EffectId::parse(&e.id))
         .collect();
-    // The oracle knows the answer: it fits the library form of the true effect that the
-    // diagnosis reported first (so the two shrinks are of the same quantity).
+    // The oracle knows the answer: it fits the library forms of *all* the true effects (the
+    // one the diagnosis reported first, first), with twice the iterations, and is scored
+    // like the diagnosis (leave-one-run-out, all channels, steps combined).
     let first = reported_first
         .and_then(EffectId::parse)
         .filter(|id| ids.contains(id))?;
-    let opts = siwms_core::diagnose::DiagnoseOptions::default();
-    let entries = siwms_core::diagnose::oracle(case, &[first], &opts).ok()?;
-    entries.first().map(|e| e.heldout_shrink)
+    ids.retain(|id| *id != first);
+    ids.insert(0, first);
+    let mut opts = siwms_core::diagnose::DiagnoseOptions::default();
+    opts.effects.fit_iters *= 2;
+    let entries = siwms_core::diagnose::oracle(case, &ids, &opts).ok()?;
+    Some(combined_shrink(entries.iter().map(|e| {
+        e.evidence
+            .get("heldout_shrink_all_channels")
+            .copied()
+            .unwrap_or(0.0)
+    })))
+}
+
+/// 1 − Π(1 − s_i): the shrink of a chain of steps, each relative to the model before it.
+fn combined_shrink(steps: impl Iterator<Item = f64>) -> f64 {
+    1.0 - steps.fold(1.0, |p, s| p * (1.0 - s))
 }
 
 fn prepare_out(out: &Path) -> Result<()> {

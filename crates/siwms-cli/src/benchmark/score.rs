@@ -56,6 +56,9 @@ pub struct Outcome {
     pub effects: Vec<String>,
     /// Held-out shrink of the first accepted effect.
     pub first_shrink: Option<f64>,
+    /// Held-out shrink of all accepted effects together, all channels: 1 − Π(1 − s_i) over
+    /// the steps' `heldout_shrink_all_channels` (the quantity the oracle is scored on).
+    pub combined_shrink: Option<f64>,
     /// Accepted effects followed by the other candidates ordered by evidence.
     pub ranking: Vec<String>,
     /// Diagnosis wall time, s.
@@ -86,6 +89,17 @@ pub fn outcome_from_report(report: &Value, wall_s: f64) -> Outcome {
     let eff = entries("effects");
     let effects: Vec<String> = eff.iter().filter_map(id_of).collect();
     let first_shrink = eff.first().and_then(|e| num(e, "heldout_shrink"));
+    let combined_shrink = (!eff.is_empty()).then(|| {
+        1.0 - eff
+            .iter()
+            .map(|e| {
+                e.get("evidence")
+                    .and_then(|v| v.get("heldout_shrink_all_channels"))
+                    .and_then(Value::as_f64)
+                    .unwrap_or(0.0)
+            })
+            .fold(1.0, |p, s| p * (1.0 - s))
+    });
     let mut cands: Vec<Value> = entries("candidates")
         .into_iter()
         .filter(|c| id_of(c).is_some_and(|id| !effects.contains(&id)))
@@ -115,6 +129,7 @@ pub fn outcome_from_report(report: &Value, wall_s: f64) -> Outcome {
         status,
         effects,
         first_shrink,
+        combined_shrink,
         ranking,
         wall_s,
         oracle_shrink: None,
@@ -337,9 +352,11 @@ pub fn score(cases: &[(Truth, Outcome)]) -> Summary {
                 if hit1 {
                     if let Some(s) = o.first_shrink {
                         shrinks.push(s);
-                        if let Some(os) = o.oracle_shrink.filter(|x| *x > 0.0) {
-                            ratios.push(s / os);
-                        }
+                    }
+                    if let (Some(c), Some(os)) =
+                        (o.combined_shrink, o.oracle_shrink.filter(|x| *x > 0.0))
+                    {
+                        ratios.push(c / os);
                     }
                 }
             }
