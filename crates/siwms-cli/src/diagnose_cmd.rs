@@ -275,6 +275,76 @@ fn figures(d: &Diagnosis) -> Result<Vec<(String, Vec<u8>)>> {
         }
         out.push(("indexes.svg".into(), svg.into_bytes()));
     }
+    // Order map: log10 of E/E_noise per channel (rows) and wheel order (columns), with the
+    // significance ratio as a red line.
+    let om = &d.report.order_map;
+    if !om.is_empty() {
+        let chans: Vec<String> = {
+            let mut v: Vec<String> = om.iter().map(|o| o.channel.clone()).collect();
+            v.dedup();
+            v
+        };
+        let orders: Vec<f64> = {
+            let mut v: Vec<f64> = om.iter().map(|o| o.order).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            v
+        };
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (800, 420)).into_drawing_area();
+            root.fill(&WHITE).map_err(err)?;
+            let n = (chans.len() * orders.len()) as f64;
+            let y_max = om
+                .iter()
+                .map(|o| o.ratio_to_noise.max(1e-3).log10())
+                .fold(2.0f64, f64::max)
+                + 0.5;
+            let mut ch = ChartBuilder::on(&root)
+                .caption(
+                    "Wheel orders: log10(E / E_noise) per channel (1x, 2x, 24x); red: significance",
+                    ("sans-serif", 14),
+                )
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(50)
+                .build_cartesian_2d(0.0..n, -1.0..y_max)
+                .map_err(err)?;
+            let labels: Vec<String> = chans
+                .iter()
+                .flat_map(|c| orders.iter().map(move |o| format!("{c} {o}x")))
+                .collect();
+            ch.configure_mesh()
+                .x_labels(labels.len())
+                .x_label_formatter(&|x| labels.get(x.floor() as usize).cloned().unwrap_or_default())
+                .x_label_style(("sans-serif", 8))
+                .draw()
+                .map_err(err)?;
+            for (i, o) in om.iter().enumerate() {
+                let v = o.ratio_to_noise.max(1e-3).log10();
+                let col = if o.significant { RED } else { BLUE };
+                ch.draw_series(std::iter::once(Rectangle::new(
+                    [
+                        (i as f64 + 0.2, 0.0f64.min(v)),
+                        (i as f64 + 0.8, v.max(0.0)),
+                    ],
+                    col.mix(0.6).filled(),
+                )))
+                .map_err(err)?;
+            }
+            let sig = d
+                .report
+                .replay
+                .get("sig_ratio")
+                .copied()
+                .unwrap_or(16.0)
+                .log10();
+            ch.draw_series(LineSeries::new([(0.0, sig), (n, sig)], RED))
+                .map_err(err)?;
+            root.present().map_err(err)?;
+        }
+        out.push(("orders.svg".into(), svg.into_bytes()));
+    }
     let _ = PHASES;
     Ok(out)
 }
