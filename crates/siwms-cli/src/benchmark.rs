@@ -35,9 +35,9 @@ use crate::output::write_atomic;
 use design::{CaseDesign, EffectDraw, RunDraw};
 use score::{Outcome, Truth};
 
-/// Default number of cases of the full benchmark: ≈ 30–40 min on 2 cores at the per-case
-/// time measured when this was written (docs/diagnosis.md, "Blind benchmark").
-pub const DEFAULT_CASES: usize = 60;
+/// Default number of cases of the full benchmark: ≈ 45 min on 2 cores at the per-case time
+/// measured with the effect library (docs/diagnosis.md, "Blind benchmark").
+pub const DEFAULT_CASES: usize = 24;
 
 /// `siwms-cli benchmark <what>`.
 #[derive(Args, Debug)]
@@ -55,11 +55,11 @@ enum BenchmarkWhat {
 /// `siwms-cli benchmark diagnosis`.
 #[derive(Args, Debug)]
 pub struct DiagnosisBenchArgs {
-    /// Number of cases (default 60; with --smoke at most 3, default 3).
+    /// Number of cases (default 24; with --smoke at most 3, default 3).
     #[arg(long)]
     cases: Option<usize>,
     /// Seed of the design (SplitMix64).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 2026)]
     seed: u64,
     /// Output folder; must be absent or empty (a benchmark is sealed once).
     #[arg(long, value_name = "DIR", default_value = "bench_diagnosis")]
