@@ -63,7 +63,7 @@ impl Default for HypOptions {
             min_delta_bic: 10.0,
             min_heldout_shrink: 0.05,
             bootstrap: 399,
-            fit_iters: 8,
+            fit_iters: 12,
             seed: 0xD1A6,
             min_screen: 1e-3,
         }
@@ -680,21 +680,33 @@ pub(crate) fn test_effects(
                 .max_by(|a, b| a.1.v0_mps.total_cmp(&b.1.v0_mps))
                 .map(|x| x.0);
             let jtj = j.transpose() * j;
+            let mut g_full = j.transpose() * DVector::from_column_slice(&res.residual);
+            for (q, sp) in specs.iter().enumerate() {
+                g_full[q] += (res.theta[q] - sp.center) / (sp.prior_sigma * sp.prior_sigma);
+            }
             for k in 0..n_runs {
                 let mut hm = DMatrix::<f64>::zeros(np, np);
                 let mut g = DVector::<f64>::zeros(np);
                 let rk = &res.residual[row0[k]..row0[k + 1]];
                 let jk = j.rows(row0[k], row0[k + 1] - row0[k]);
-                // H_{−k} = JᵀJ − J_kᵀJ_k + prior; at the optimum the full gradient ≈ 0, so the
-                // gradient without run k is −J_kᵀ r_k.
+                // H_{−k} = JᵀJ − J_kᵀJ_k + prior and g_{−k} = Jᵀr + prior gradient − J_kᵀ r_k:
+                // a Newton step to the optimum of the fit without run k (exact for a
+                // linear model, and right even when the joint fit stopped short of its optimum).
                 let jktjk = jk.transpose() * jk;
                 hm += &jtj - jktjk;
                 for q in 0..np {
                     hm[(q, q)] += prior_h[q];
                 }
+                g += &g_full;
                 g -= jk.transpose() * DVector::from_column_slice(rk);
-                // The held-out run's own nuisance parameters stay at their fit.
-                let fixed = hyp.run_columns(k);
+                // The held-out run's own nuisance parameters stay at their fit, and so do the
+                // nominal parameters: they are common to both models (the null's baseline is
+                // the nominal calibration on all runs too), and re-estimating them without a
+                // run that alone pins one of them (e.g. the only run on a surface for the
+                // friction scale) extrapolates that run badly for reasons unrelated to the
+                // effect.
+                let mut fixed = hyp.run_columns(k);
+                fixed.extend(0..hyp.n_nominal);
                 for &q in &fixed {
                     for c in 0..np {
                         hm[(q, c)] = 0.0;
