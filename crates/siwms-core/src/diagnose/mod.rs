@@ -1216,15 +1216,21 @@ pub(crate) fn gap_of(
     }
 }
 
-/// Runs the whole part-1 diagnosis of a case.
-pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
+/// Noise floors, the nominal calibration and its factors: the first stage of [`diagnose`]
+/// and of [`oracle`].
+type NominalStage = (
+    BTreeMap<String, NoiseFloor>,
+    Option<Calibration>,
+    Vec<(CalParam, f64)>,
+);
+
+fn nominal_stage(case: &Case, opts: &DiagnoseOptions) -> Result<NominalStage> {
     let mut floors = BTreeMap::new();
     for ch in OUTPUTS {
         if let Some(f) = noise_floor(case, ch) {
             floors.insert(ch.to_string(), f);
         }
     }
-    // 1. Nominal calibration.
     let cal = run_calibration(case, opts, &floors)?;
     let factors: Vec<(CalParam, f64)> = match &cal {
         Some((r, _, _)) => opts
@@ -1235,6 +1241,14 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
             .collect(),
         None => vec![],
     };
+    Ok((floors, cal, factors))
+}
+
+/// Runs the whole diagnosis of a case: where the gap lies, which effect causes it, how far it
+/// shrinks.
+pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
+    // 1. Noise floors and the nominal calibration.
+    let (floors, cal, factors) = nominal_stage(case, opts)?;
     let mut calibration = CalibrationReport::default();
     if let Some((r, training, shift)) = &cal {
         for (k, p) in opts.calibrate.iter().enumerate() {
@@ -1397,22 +1411,7 @@ pub fn oracle(
     ids: &[effects::EffectId],
     opts: &DiagnoseOptions,
 ) -> Result<Vec<EffectEntry>> {
-    let mut floors = BTreeMap::new();
-    for ch in OUTPUTS {
-        if let Some(f) = noise_floor(case, ch) {
-            floors.insert(ch.to_string(), f);
-        }
-    }
-    let cal = run_calibration(case, opts, &floors)?;
-    let factors: Vec<(CalParam, f64)> = match &cal {
-        Some((r, _, _)) => opts
-            .calibrate
-            .iter()
-            .copied()
-            .zip(r.factors.iter().copied())
-            .collect(),
-        None => vec![],
-    };
+    let (floors, _, factors) = nominal_stage(case, opts)?;
     let analysed = map_runs(&case.runs, |run| {
         analyse_run(case, run, &factors, opts, None)
     })?;
