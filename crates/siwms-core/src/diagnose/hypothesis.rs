@@ -61,7 +61,7 @@ impl Default for HypOptions {
             max_effects: 2,
             alpha: 0.05,
             min_delta_bic: 10.0,
-            min_heldout_shrink: 0.05,
+            min_heldout_shrink: 0.15,
             bootstrap: 399,
             fit_iters: 12,
             seed: 0xD1A6,
