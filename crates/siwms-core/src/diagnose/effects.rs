@@ -509,6 +509,9 @@ impl PlantAddons {
     #[inline]
     pub fn forces(&self, y: &[f64; N], t_motor: f64) -> ExtraForces {
         let mut f = ExtraForces::ZERO;
+        if !self.any() {
+            return f;
+        }
         let v_rel = y[idx::Z_MS + idx::VEL] - y[idx::Z_S + idx::VEL];
         if let Some(fc) = self.coulomb_n {
             f.f_sus += fc * math::tanh(v_rel / V_SMOOTH);

@@ -1244,6 +1244,82 @@ fn nominal_stage(case: &Case, opts: &DiagnoseOptions) -> Result<NominalStage> {
     Ok((floors, cal, factors))
 }
 
+/// What part 2 adds to the report.
+struct Part2 {
+    status: String,
+    effects: Vec<EffectEntry>,
+    candidates: Vec<EffectEntry>,
+    screening: BTreeMap<String, f64>,
+    gap_after: Gap,
+    remaining: Vec<Localisation>,
+}
+
+/// Part 2 on the analysed nominal runs: the effect tests, then the gap of the model with the
+/// accepted effects (`gap_after`, the shrink of every significant cell of `gap_map`).
+#[cfg(feature = "calibrate")]
+#[allow(clippy::too_many_arguments)]
+fn which_effect(
+    mut p: Part2,
+    case: &Case,
+    opts: &DiagnoseOptions,
+    factors: &[(CalParam, f64)],
+    analysed: &[Analysed],
+    floors: &BTreeMap<String, NoiseFloor>,
+    bands: &[Band],
+    gap_map: &[Localisation],
+) -> Result<Part2> {
+    let outcome = hypothesis::test_effects(case, opts, factors, analysed, floors, None)?;
+    p.screening = outcome.screening;
+    p.candidates = outcome.candidates;
+    p.effects = outcome.accepted;
+    if let Some(m) = &outcome.model {
+        let after = map_runs(&case.runs, |run| {
+            let k = case
+                .runs
+                .iter()
+                .position(|r| core::ptr::eq(r, run))
+                .unwrap_or(0);
+            analyse_run_with(case, run, k, &m.factors, &m.effects, opts, Some(floors))
+        })?;
+        let g = gap_of(case, &after, opts, floors, bands);
+        p.remaining = g
+            .gap_map
+            .iter()
+            .filter(|c| c.significant)
+            .cloned()
+            .collect();
+        let cells = gap_map
+            .iter()
+            .filter(|c| c.significant)
+            .map(|c| {
+                let a = g
+                    .gap_map
+                    .iter()
+                    .find(|x| x.channel == c.channel && x.band == c.band && x.phase == c.phase);
+                CellShrink {
+                    channel: c.channel.clone(),
+                    band: c.band.clone(),
+                    band_hz: c.band_hz,
+                    phase: c.phase.clone(),
+                    share_before: c.share,
+                    shrink: a.map_or(0.0, |a| {
+                        1.0 - a.ratio_to_noise / c.ratio_to_noise.max(1e-300)
+                    }),
+                }
+            })
+            .collect();
+        p.gap_after = Gap {
+            per_channel: g.per_channel,
+            indexes: g.indexes,
+            cells,
+        };
+    }
+    if !p.effects.is_empty() {
+        p.status = "effect".into();
+    }
+    Ok(p)
+}
+
 /// Runs the whole diagnosis of a case: where the gap lies, which effect causes it, how far it
 /// shrinks.
 pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
@@ -1298,65 +1374,30 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     };
     let order_map = order_cells(case, &analysed, opts, &floors);
     // 4. Part 2: which effect, and how far the gap shrinks with it.
-    let mut status = status.to_string();
-    let mut effects_out = Vec::new();
-    let mut candidates = Vec::new();
-    let mut screening = BTreeMap::new();
-    let mut gap_after = gap_before.clone();
-    let mut remaining = localisation.clone();
+    let part2 = Part2 {
+        status: status.to_string(),
+        effects: vec![],
+        candidates: vec![],
+        screening: BTreeMap::new(),
+        gap_after: gap_before.clone(),
+        remaining: localisation.clone(),
+    };
     #[cfg(feature = "calibrate")]
-    if opts.test_effects && !case.runs.is_empty() {
-        let outcome = hypothesis::test_effects(case, opts, &factors, &analysed, &floors, None)?;
-        screening = outcome.screening;
-        candidates = outcome.candidates;
-        effects_out = outcome.accepted;
-        if let Some(m) = &outcome.model {
-            let after = map_runs(&case.runs, |run| {
-                let k = case
-                    .runs
-                    .iter()
-                    .position(|r| core::ptr::eq(r, run))
-                    .unwrap_or(0);
-                analyse_run_with(case, run, k, &m.factors, &m.effects, opts, Some(&floors))
-            })?;
-            let g = gap_of(case, &after, opts, &floors, &bands);
-            remaining = g
-                .gap_map
-                .iter()
-                .filter(|c| c.significant)
-                .cloned()
-                .collect();
-            let cells = gap_map
-                .iter()
-                .filter(|c| c.significant)
-                .map(|c| {
-                    let a = g
-                        .gap_map
-                        .iter()
-                        .find(|x| x.channel == c.channel && x.band == c.band && x.phase == c.phase);
-                    CellShrink {
-                        channel: c.channel.clone(),
-                        band: c.band.clone(),
-                        band_hz: c.band_hz,
-                        phase: c.phase.clone(),
-                        share_before: c.share,
-                        shrink: a.map_or(0.0, |a| {
-                            1.0 - a.ratio_to_noise / c.ratio_to_noise.max(1e-300)
-                        }),
-                    }
-                })
-                .collect();
-            gap_after = Gap {
-                per_channel: g.per_channel,
-                indexes: g.indexes,
-                cells,
-            };
-        }
-        if !effects_out.is_empty() {
-            status = "effect".into();
-        }
-    }
-    let _ = &mut screening;
+    let part2 = if opts.test_effects && !case.runs.is_empty() {
+        which_effect(
+            part2, case, opts, &factors, &analysed, &floors, &bands, &gap_map,
+        )?
+    } else {
+        part2
+    };
+    let Part2 {
+        status,
+        effects: effects_out,
+        candidates,
+        screening,
+        gap_after,
+        remaining,
+    } = part2;
     // 5. Outside the library: which equation needs an extra force, and of what kind.
     let fallback_fits = if status == "unexplained" && case.runs.len() >= 2 {
         fallback::fallback(case, &analysed).unwrap_or_default()

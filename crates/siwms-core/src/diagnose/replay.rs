@@ -163,12 +163,12 @@ struct ReplaySys<'p, 'r, 'a> {
 impl ReplaySys<'_, '_, '_> {
     #[inline]
     fn extra(&mut self, t: f64, y: &[f64; N]) -> ExtraForces {
-        if self.addons.any() {
-            let tm = self.inputs.motor(t, &mut self.hint_m);
-            self.addons.forces(y, tm)
+        let tm = if self.addons.uemf.is_some() {
+            self.inputs.motor(t, &mut self.hint_m)
         } else {
-            ExtraForces::ZERO
-        }
+            0.0
+        };
+        self.addons.forces(y, tm)
     }
 }
 
@@ -192,11 +192,7 @@ struct PreRollSys<'p, 'r> {
 impl OdeSystem<N> for PreRollSys<'_, '_> {
     #[inline]
     fn rhs(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        let ex = if self.addons.any() {
-            self.addons.forces(y, 0.0)
-        } else {
-            ExtraForces::ZERO
-        };
+        let ex = self.addons.forces(y, 0.0);
         self.plant
             .evaluate_extra(self.phase, t, y, &[0.0; crate::srm::N_PHASES], &ex, dy);
     }
@@ -534,21 +530,14 @@ pub fn replay_with(
         let record = |y: &[f64; N], tq: f64, hint: &mut usize, out: &mut SimOutputs| {
             let mut dy = [0.0; N];
             let ph = inputs.phase(tq, hint);
-            let ex = if addons.any() {
-                addons.forces(y, inputs.motor(tq, &mut hint.clone()))
+            let tm = if addons.uemf.is_some() {
+                inputs.motor(tq, &mut hint.clone())
             } else {
-                ExtraForces::ZERO
+                0.0
             };
+            let ex = addons.forces(y, tm);
             let s = plant.evaluate_extra(ph, tq, y, &[0.0; crate::srm::N_PHASES], &ex, &mut dy);
-            let vals = [
-                y[idx::X_S + idx::VEL],
-                y[idx::TH_MR + idx::VEL],
-                dy[idx::Z_S + idx::VEL],
-                dy[idx::X_S + idx::VEL],
-                s.f_cz,
-                y[idx::Z_MS] - y[idx::Z_S],
-                dy[idx::Z_MS + idx::VEL],
-            ];
+            let vals = super::sensors::plant_outputs(y, &dy, &s);
             for (c, v) in out.ch.iter_mut().zip(vals) {
                 c.push(v);
             }

@@ -8,7 +8,7 @@
 use super::reader::SensorSpec;
 use super::signal::FirstOrder;
 
-/// Output channels of the plant that sensors measure, in the order of [`PlantOutputs`].
+/// Output channels of the plant that sensors measure, in the order of [`plant_outputs`].
 pub const OUTPUTS: [&str; 7] = [
     "v_vehicle",
     "omega_wheel",
@@ -18,6 +18,28 @@ pub const OUTPUTS: [&str; 7] = [
     "z_susp",
     "az_axle",
 ];
+
+/// The plant signals the sensors measure, in the order of [`OUTPUTS`], at the state `y` with
+/// ẏ `dy` and the signals `s` of the same evaluation: body speed, rotor speed, body vertical
+/// and longitudinal accelerations, tyre load, suspension deflection z_ms − z_s (no sensor
+/// offset) and stator vertical acceleration (SI units).
+#[inline]
+pub fn plant_outputs(
+    y: &[f64; crate::vehicle::N],
+    dy: &[f64; crate::vehicle::N],
+    s: &crate::vehicle::Signals,
+) -> [f64; 7] {
+    use crate::vehicle::idx;
+    [
+        y[idx::X_S + idx::VEL],
+        y[idx::TH_MR + idx::VEL],
+        dy[idx::Z_S + idx::VEL],
+        dy[idx::X_S + idx::VEL],
+        s.f_cz,
+        y[idx::Z_MS] - y[idx::Z_S],
+        dy[idx::Z_MS + idx::VEL],
+    ]
+}
 
 /// Index of an output channel.
 pub fn output_index(name: &str) -> Option<usize> {

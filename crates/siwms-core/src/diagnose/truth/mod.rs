@@ -97,7 +97,7 @@ pub use effects::{
 };
 
 use super::reader::SensorSpec;
-use super::sensors::{Gaussian, OUTPUTS};
+use super::sensors::{plant_outputs, Gaussian, OUTPUTS};
 use super::signal::FirstOrder;
 use crate::integrate::{self, Direction, Event, Method, OdeSystem, StepView};
 use crate::params::{Config, MotorMode, RoadClass};
@@ -605,15 +605,9 @@ impl Recorder {
             Some(r) => r.step(t, y[idx::TH_MR], omega),
             None => omega,
         };
-        let raw = [
-            y[idx::X_S + idx::VEL],
-            omega_meas,
-            dy[idx::Z_S + idx::VEL],
-            dy[idx::X_S + idx::VEL],
-            s.f_cz,
-            y[idx::Z_MS] - y[idx::Z_S] + self.z_offset,
-            dy[idx::Z_MS + idx::VEL],
-        ];
+        let mut raw = plant_outputs(y, dy, s);
+        raw[1] = omega_meas;
+        raw[5] += self.z_offset;
         let mut v = [0.0; 7];
         for i in 0..7 {
             let mut x = raw[i];
@@ -938,15 +932,8 @@ impl OdeSystem<N> for TwinSys<'_, '_, '_> {
             &ExtraForces::ZERO,
             &mut dy,
         );
-        let raw = [
-            y[idx::X_S + idx::VEL],
-            y[idx::TH_MR + idx::VEL],
-            dy[idx::Z_S + idx::VEL],
-            dy[idx::X_S + idx::VEL],
-            s.f_cz,
-            y[idx::Z_MS] - y[idx::Z_S] + self.z_offset,
-            dy[idx::Z_MS + idx::VEL],
-        ];
+        let mut raw = plant_outputs(y, &dy, &s);
+        raw[5] += self.z_offset;
         let mut v = [0.0; 7];
         for i in 0..7 {
             v[i] = match &mut self.bw[i] {
