@@ -194,8 +194,12 @@ impl CostFunction for Wrap<'_, '_> {
     type Param = Vec<f64>;
     type Output = f64;
     fn cost(&self, p: &Vec<f64>) -> core::result::Result<f64, ArgminError> {
-        let r = self.0.residuals(p).map_err(to_argmin)?;
-        Ok(0.5 * r.iter().map(|v| v * v).sum::<f64>())
+        // A trial point where the model fails (a replay that diverges) is a rejected step,
+        // not the end of the fit: the trust region shrinks and tries a shorter one.
+        Ok(match self.0.residuals(p) {
+            Ok(r) => 0.5 * r.iter().map(|v| v * v).sum::<f64>(),
+            Err(_) => f64::MAX,
+        })
     }
 }
 
@@ -252,10 +256,12 @@ pub fn calibrate_spec(
             s.bound * u.atanh()
         })
         .collect();
-    let cost_before = Wrap(&prob).cost(&p0).map_err(|e| Error::InvalidInput {
+    // At the start a failing model is an error (nothing to improve on).
+    let cost_before = prob.residuals(&p0).map_err(|e| Error::InvalidInput {
         name: "calibration".into(),
-        message: e.to_string(),
+        message: format!("the model fails at the starting point: {e}"),
     })?;
+    let cost_before = 0.5 * cost_before.iter().map(|v| v * v).sum::<f64>();
     let solver = TrustRegion::new(Steihaug::new().with_max_iters(20))
         .with_radius(0.1)
         .and_then(|s| s.with_max_radius(1.0))
@@ -356,5 +362,41 @@ mod tests {
         let err = r.factors[0].ln() - 0.2;
         assert!(err.abs() < 3.0 * r.sigma_log[0], "{err} {}", r.sigma_log[0]);
         assert!(r.sigma_log[0] < 0.01);
+    }
+
+    #[test]
+    fn a_model_that_fails_beyond_the_optimum_is_a_rejected_step_not_a_failed_fit() {
+        // y = a·x, a = e^0.2; the model "diverges" (errors) for θ > 0.25, close beyond the
+        // optimum, where a first trust-region step from θ = 0 can land.
+        let xs: Vec<f64> = (0..200).map(|i| i as f64 / 200.0).collect();
+        let ys: Vec<f64> = xs.iter().map(|x| 0.2f64.exp() * x).collect();
+        let f = |th: &[f64]| -> Result<Vec<f64>> {
+            if th[0] > 0.25 {
+                return Err(Error::InvalidInput {
+                    name: "test".into(),
+                    message: "diverged".into(),
+                });
+            }
+            Ok(xs
+                .iter()
+                .zip(&ys)
+                .map(|(x, y)| (y - th[0].exp() * x) / 0.01)
+                .collect())
+        };
+        let r = calibrate(&f, 1, &CalOptions::default()).unwrap();
+        assert!(
+            (r.factors[0].ln() - 0.2).abs() < 0.01,
+            "{}",
+            r.factors[0].ln()
+        );
+        // Failing at the start is an error that says so.
+        let g = |_: &[f64]| -> Result<Vec<f64>> {
+            Err(Error::InvalidInput {
+                name: "test".into(),
+                message: "diverged".into(),
+            })
+        };
+        let e = calibrate(&g, 1, &CalOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("starting point"), "{e}");
     }
 }
