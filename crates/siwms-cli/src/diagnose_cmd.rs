@@ -10,12 +10,14 @@ use siwms_core::diagnose::sensors::OUTPUTS;
 use siwms_core::diagnose::signal::welch_psd;
 use siwms_core::diagnose::{diagnose, DiagnoseOptions, Diagnosis, PHASES};
 
-/// Runs the diagnosis of `case_dir` into `out`; `window_s`, `dt` override the replay.
+/// Runs the diagnosis of `case_dir` into `out`; `window_s` overrides the replay window,
+/// `no_calibration` skips the nominal calibration and `no_effects` the effect tests (part 2).
 pub fn diagnose_cmd(
     case_dir: &Path,
     out: &Path,
     window_s: Option<f64>,
     no_calibration: bool,
+    no_effects: bool,
 ) -> Result<()> {
     let t0 = std::time::Instant::now();
     let case = load_case(case_dir)?;
@@ -26,6 +28,7 @@ pub fn diagnose_cmd(
     if no_calibration {
         opts.calibrate.clear();
     }
+    opts.test_effects = !no_effects;
     let d = diagnose(&case, &opts)?;
     write_report(out, &d, t0, true)?;
     eprintln!(

@@ -74,6 +74,10 @@ struct DiagnoseArgs {
     /// Skip the nominal calibration.
     #[arg(long)]
     no_calibration: bool,
+    /// Where the gap lies only (part 1): skip the effect tests, status `none` or
+    /// `unexplained`; seconds instead of a minute.
+    #[arg(long)]
+    no_effects: bool,
 }
 
 #[derive(Args, Debug)]
@@ -147,7 +151,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sensitivity(a) => sensitivity::run(a),
         Command::Merge(a) => merge::run(a),
         Command::Diagnose(a) => {
-            diagnose_cmd::diagnose_cmd(&a.case, &a.out, a.window, a.no_calibration)
+            diagnose_cmd::diagnose_cmd(&a.case, &a.out, a.window, a.no_calibration, a.no_effects)
         }
         Command::MakeCase(a) => make_case::make_case(&a.config, &a.out),
         Command::Benchmark(a) => benchmark::run(a),

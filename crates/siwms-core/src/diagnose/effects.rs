@@ -148,7 +148,7 @@ const fn pspec(
 }
 
 const P_BRAKE_LAG: [ParamSpec; 2] = [
-    pspec("tau_s", "s", 1e-3, 0.3, Scale::Log),
+    pspec("tau_s", "s", 1e-4, 0.3, Scale::Log),
     pspec("dead_time_s", "s", 0.0, 0.04, Scale::Linear),
 ];
 const P_SUSP_FRICTION: [ParamSpec; 1] = [pspec("f_c_n", "N", 2.0, 600.0, Scale::Log)];
@@ -238,10 +238,10 @@ impl EffectId {
     /// parameters take [`EffectId::default_others`].
     pub fn screen_grid(self) -> &'static [f64] {
         match self {
-            BrakeLag => &[0.004, 0.012, 0.035, 0.1],
+            BrakeLag => &[0.0007, 0.002, 0.005, 0.012, 0.035, 0.1],
             SuspFriction => &[10.0, 40.0, 150.0],
             DamperAsymmetry => &[0.5, 2.0],
-            BearingClearance => &[2e-5, 1e-4, 4e-4],
+            BearingClearance => &[4e-6, 2e-5, 1e-4, 4e-4],
             StaticEccentricity => &[3e-4, 3e-3, 2e-2],
             RoadEnveloping => &[0.04, 0.12, 0.3],
             WheelSpeedQuantization => &[100.0, 40.0, 16.0],
@@ -626,9 +626,18 @@ pub fn tone_ring(t: &[f64], w: &[f64], teeth: f64, latency: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Second-moment match of the library's smoothing to a base length: a cos² window of total
+/// length L has variance L²(1/12 − 1/2π²); the forward–backward exponential of scale ℓ has
+/// 2ℓ². ℓ = `ENVELOPE_SCALE`·L gives both the same width, so `length_m` means the length of
+/// the footprint that does the filtering, whatever the window's shape. (Before, ℓ = L: a 0.145 m
+/// footprint was then fitted as 0.01 m, at the lower bound, and the fit failed.)
+pub const ENVELOPE_SCALE: f64 = 0.127_8;
+
 /// Road enveloping of the library: zero-phase (forward–backward) first-order smoothing of the
-/// road heights over a length `ell` (m) on the uniform grid `ds`.
-pub fn envelope_road(z: &[f64], ds: f64, ell: f64) -> Vec<f64> {
+/// road heights, scale ℓ = [`ENVELOPE_SCALE`]·`length` (`length` the footprint's base length,
+/// m), on the uniform grid `ds`.
+pub fn envelope_road(z: &[f64], ds: f64, length: f64) -> Vec<f64> {
+    let ell = ENVELOPE_SCALE * length;
     let a = 1.0 - (-ds / ell.max(1e-6)).exp();
     let mut f = z.to_vec();
     let mut y = f.first().copied().unwrap_or(0.0);
@@ -801,12 +810,36 @@ mod tests {
     }
 
     #[test]
+    fn road_envelope_has_the_second_moment_of_a_cos2_footprint_of_the_same_length() {
+        // Impulse response of the smoothing of a footprint L = 0.2 m: variance L²(1/12 − 1/2π²),
+        // the variance of a cos² window of total length L (to 2 %: the grid's discretisation).
+        let ds = 0.001;
+        let n = 4001;
+        let mut z = vec![0.0; n];
+        z[n / 2] = 1.0;
+        let len = 0.2;
+        let f = envelope_road(&z, ds, len);
+        let m0: f64 = f.iter().sum();
+        let var: f64 = f
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * ((i as f64 - (n / 2) as f64) * ds).powi(2))
+            .sum::<f64>()
+            / m0;
+        let pi2 = core::f64::consts::PI.powi(2);
+        let expect = len * len * (1.0 / 12.0 - 1.0 / (2.0 * pi2));
+        assert!((m0 - 1.0).abs() < 1e-3, "{m0}");
+        assert!((var / expect - 1.0).abs() < 0.02, "{var} {expect}");
+    }
+
+    #[test]
     fn road_envelope_keeps_dc_and_attenuates_short_waves() {
         let ds = 0.005;
         let z: Vec<f64> = (0..4000)
             .map(|i| 0.01 + 0.001 * (core::f64::consts::TAU * i as f64 * ds / 0.05).sin())
             .collect();
-        let f = envelope_road(&z, ds, 0.1);
+        // A footprint of base length L = 0.1 m / ENVELOPE_SCALE: scale ℓ = 0.1 m.
+        let f = envelope_road(&z, ds, 0.1 / ENVELOPE_SCALE);
         let mid = &f[1500..2500];
         let mean = mid.iter().sum::<f64>() / mid.len() as f64;
         assert!((mean - 0.01).abs() < 1e-5);

@@ -52,6 +52,13 @@ pub struct HypOptions {
     pub seed: u64,
     /// Smallest screening score (fraction of the residual energy) for the shortlist.
     pub min_screen: f64,
+    /// An effect that removes at least this fraction of the residual energy of its own
+    /// signature channels is shortlisted too (beyond `shortlist`, at most `extra_shortlist`):
+    /// an effect confined to one channel (a bearing clearance in `az_axle`) removes little of
+    /// the energy of all seven.
+    pub min_screen_own: f64,
+    /// Most effects shortlisted by `min_screen_own` beyond `shortlist`.
+    pub extra_shortlist: usize,
 }
 
 impl Default for HypOptions {
@@ -66,6 +73,8 @@ impl Default for HypOptions {
             fit_iters: 12,
             seed: 0xD1A6,
             min_screen: 1e-3,
+            min_screen_own: 0.05,
+            extra_shortlist: 2,
         }
     }
 }
@@ -185,6 +194,33 @@ fn sse_channels(r: &[(Vec<f64>, Layout)], chs: &[usize]) -> f64 {
     e
 }
 
+/// Σ (a − b)² and Σ (a − b)·b over the channels `chs` of two residual sets of the same layout.
+fn diff_dot(a: &[RunResid], b: &[RunResid], chs: &[usize]) -> (f64, f64) {
+    let (mut dd, mut dr) = (0.0, 0.0);
+    for ((va, lay), (vb, _)) in a.iter().zip(b) {
+        let mut i = 0;
+        for (c, n) in lay {
+            if chs.contains(c) {
+                for (x, y) in va[i..i + n].iter().zip(&vb[i..i + n]) {
+                    dd += (x - y) * (x - y);
+                    dr += (x - y) * y;
+                }
+            }
+            i += n;
+        }
+    }
+    (dd, dr)
+}
+
+/// Signature channels of an effect as [`super::sensors::OUTPUTS`] indexes.
+fn own_channels(id: EffectId) -> Vec<usize> {
+    id.signature()
+        .channels
+        .iter()
+        .filter_map(|c| super::sensors::output_index(c))
+        .collect()
+}
+
 /// Whether an effect can show in this case at all.
 fn applicable(case: &Case, id: EffectId) -> bool {
     let sig = id.signature();
@@ -229,6 +265,12 @@ fn screen_value(id: EffectId, main: f64, n_runs: usize, phase: &[f64]) -> Effect
     values.extend_from_slice(id.default_others());
     let g = EffectValue::global_specs(id).len();
     values.truncate(g);
+    if id == EffectId::BrakeLag {
+        // The dead time scales with the lag: a fixed 5 ms dead time makes every grid point of
+        // a 2 ms reality lock the replayed wheel (the cost rises 10× within a few ms of lag).
+        let spec = id.params()[1];
+        values[1] = (0.5 * main).clamp(spec.lo, spec.hi);
+    }
     let per_run = if EffectValue::run_specs(id).is_empty() {
         vec![]
     } else {
@@ -250,6 +292,13 @@ struct Screen {
     start: EffectValue,
     /// Residual-energy drop as a fraction of the current energy.
     score: f64,
+    /// The same on the effect's own signature channels.
+    score_own: f64,
+    /// Further starts for the joint fit, tried when the fit from `start` ends worse than the
+    /// null (a start placed by the linear prediction can sit across a ridge of the cost: the
+    /// ABS cycles differently): the best grid strength that was actually replayed, and a weak
+    /// strength near the null.
+    alt: Vec<EffectValue>,
 }
 
 /// The parameter layout of a hypothesis (current effects + one new).
@@ -395,6 +444,8 @@ pub(crate) struct Outcome {
     pub model: Option<Model>,
     /// Screening scores by effect id (fraction of residual energy), first step.
     pub screening: BTreeMap<String, f64>,
+    /// The same on each effect's own signature channels.
+    pub screening_own: BTreeMap<String, f64>,
 }
 
 /// AR(p) coefficients and innovation σ by Levinson–Durbin on the autocorrelation.
@@ -501,6 +552,37 @@ pub(crate) fn test_effects(
     };
     let mut out = Outcome::default();
     let mut r0 = fitter.resid(&model)?;
+    // The null refit: the nominal parameters alone, with the objective and the budget of the
+    // joint fits (plain least squares on all runs; the calibration before used a Huber loss
+    // on its training runs). Without it the joint fit's own improvement of the nominal
+    // parameters was credited to whichever effect it carried: on a seed-2027 progressive-spring
+    // case, a static eccentricity, a damper ratio of 1.04 and a brake lag at its lower bound
+    // each "removed" 25 % of the held-out residual.
+    if !opts.calibrate.is_empty() {
+        let hyp0 = Hyp {
+            ids: vec![],
+            n_nominal: opts.calibrate.len(),
+            n_runs,
+        };
+        let specs0 = hyp0.specs(&opts.calibrate, &model, &opts.cal);
+        let f0 = |theta: &[f64]| -> Result<Vec<f64>> {
+            let m = hyp0.unpack(&opts.calibrate, theta);
+            Ok(fitter.resid(&m)?.into_iter().flat_map(|(v, _)| v).collect())
+        };
+        let cal = CalOptions {
+            max_iters: h.fit_iters,
+            ..opts.cal
+        };
+        if let Ok(res) = calibrate_spec(&f0, &specs0, &cal) {
+            let m = hyp0.unpack(&opts.calibrate, &res.theta);
+            if let Ok(r) = fitter.resid(&m) {
+                if sse(&r) < sse(&r0) {
+                    model = m;
+                    r0 = r;
+                }
+            }
+        }
+    }
     let ids: Vec<EffectId> = EffectId::ALL
         .iter()
         .copied()
@@ -524,6 +606,11 @@ pub(crate) fn test_effects(
                 continue;
             }
             let mut best: Option<Screen> = None;
+            let mut best_grid: Option<(f64, EffectValue)> = None;
+            let own = own_channels(id);
+            let e0_own = sse_channels(&r0, &own);
+            let mut best_own: Option<(f64, EffectValue)> = None;
+            let mut last_phase: Vec<f64> = vec![];
             for &g in id.screen_grid() {
                 // A strength at which the replay fails (diverges) scores nothing.
                 let (ev, r_g) = if EffectValue::run_specs(id).is_empty() {
@@ -564,12 +651,43 @@ pub(crate) fn test_effects(
                 };
                 let e1 = sse(&r_g);
                 let score = (e0 - e1) / e0.max(1e-300);
+                if !ev.per_run.is_empty() {
+                    last_phase = ev.per_run.iter().map(|v| v[0]).collect();
+                }
+                if none_or(best_grid.as_ref(), |b| score > b.0) {
+                    best_grid = Some((score, ev.clone()));
+                }
                 if none_or(best.as_ref(), |b| score > b.score) {
                     best = Some(Screen {
                         id,
                         start: ev.clone(),
                         score,
+                        score_own: 0.0,
+                        alt: vec![],
                     });
+                }
+                // The same on the effect's own channels (actual replay, then the linear
+                // prediction along d = r(g) − r0).
+                {
+                    let (dd, dr) = diff_dot(&r_g, &r0, &own);
+                    let actual = -(2.0 * dr + dd) / e0_own.max(1e-300);
+                    if none_or(best_own.as_ref(), |b| actual > b.0) {
+                        best_own = Some((actual, ev.clone()));
+                    }
+                    if dd > 0.0 {
+                        let lo = if id.signed() { -3.0 } else { 0.0 };
+                        let alpha = (-dr / dd).clamp(lo, 3.0);
+                        let pred = -(2.0 * alpha * dr + alpha * alpha * dd) / e0_own.max(1e-300);
+                        let spec = id.params()[0];
+                        let main = id
+                            .from_strength(alpha * id.strength_of(g))
+                            .clamp(spec.lo, spec.hi);
+                        if none_or(best_own.as_ref(), |b| pred > b.0) {
+                            let mut st = ev.clone();
+                            st.values[0] = main;
+                            best_own = Some((pred, st));
+                        }
+                    }
                 }
                 // Finite-difference sensitivity: the change d = r(g) − r0 this strength makes,
                 // scaled by the best factor α (≤ 3× the grid strength, α ≥ 0 unless the
@@ -597,14 +715,35 @@ pub(crate) fn test_effects(
                                 id,
                                 start,
                                 score: pred,
+                                score_own: 0.0,
+                                alt: vec![],
                             });
                         }
                     }
                 }
             }
-            if let Some(b) = best {
+            if let Some(mut b) = best {
+                if let Some((sc, ev)) = best_own {
+                    b.score_own = sc;
+                    if ev != b.start {
+                        b.alt.push(ev);
+                    }
+                }
+                if let Some((_, ev)) = best_grid {
+                    if ev != b.start && !b.alt.contains(&ev) {
+                        b.alt.push(ev);
+                    }
+                }
+                // Near the null: a quarter of the weakest grid strength.
+                let g0 = id.screen_grid()[0];
+                let spec = id.params()[0];
+                let weak = id
+                    .from_strength(0.25 * id.strength_of(g0))
+                    .clamp(spec.lo, spec.hi);
+                b.alt.push(screen_value(id, weak, n_runs, &last_phase));
                 if step == 0 {
                     out.screening.insert(id.id().into(), b.score);
+                    out.screening_own.insert(id.id().into(), b.score_own);
                 }
                 screens.push(b);
             }
@@ -612,11 +751,23 @@ pub(crate) fn test_effects(
         screens.sort_by(|a, b| b.score.total_cmp(&a.score));
         // The shortlist: the best few, down to a tenth of the best score.
         let top = screens.first().map_or(0.0, |s| s.score);
-        let shortlist: Vec<Screen> = screens
+        let mut shortlist: Vec<Screen> = Vec::new();
+        let mut rest: Vec<Screen> = Vec::new();
+        for s in screens {
+            let pass = forced.is_some() || (s.score > h.min_screen && s.score >= 0.1 * top);
+            if pass && shortlist.len() < h.shortlist {
+                shortlist.push(s);
+            } else {
+                rest.push(s);
+            }
+        }
+        // Effects confined to their own channels.
+        let mut own: Vec<Screen> = rest
             .into_iter()
-            .filter(|s| forced.is_some() || (s.score > h.min_screen && s.score >= 0.1 * top))
-            .take(h.shortlist)
+            .filter(|s| forced.is_none() && s.score_own >= h.min_screen_own && s.score > 0.0)
             .collect();
+        own.sort_by(|a, b| b.score_own.total_cmp(&a.score_own));
+        shortlist.extend(own.into_iter().take(h.extra_shortlist));
         if shortlist.is_empty() {
             break;
         }
@@ -643,12 +794,31 @@ pub(crate) fn test_effects(
                 max_iters: h.fit_iters,
                 ..opts.cal
             };
-            let res = match calibrate_spec(&f, &specs, &cal) {
-                Ok(r) => r,
-                Err(_) => continue,
+            let mut fit = calibrate_spec(&f, &specs, &cal)
+                .ok()
+                .map(|r| (super::signal::energy(&r.residual), r, specs));
+            // A fit that ends worse than the null did not find the effect's basin: try the
+            // other starts and keep the best.
+            if none_or(fit.as_ref(), |x| x.0 > e0) {
+                for ev in &s.alt {
+                    let mut st = model.clone();
+                    st.effects.push(ev.clone());
+                    let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
+                    if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
+                        let e = super::signal::energy(&r.residual);
+                        if none_or(fit.as_ref(), |x| e < x.0) {
+                            fit = Some((e, r, sp));
+                        }
+                    }
+                    if fit.as_ref().is_some_and(|x| x.0 <= e0) {
+                        break;
+                    }
+                }
+            }
+            let Some((e1, res, specs)) = fit else {
+                continue;
             };
             let fitted = hyp.unpack(&opts.calibrate, &res.theta);
-            let e1: f64 = super::signal::energy(&res.residual);
             let new_cols = hyp.columns_of(hyp.ids.len() - 1);
             let k_new = new_cols.len() as f64;
             let delta_bic = n_eff * (e0 / e1.max(1e-300)).ln() - k_new * n_eff.ln();

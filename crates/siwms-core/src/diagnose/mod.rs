@@ -172,6 +172,19 @@ pub struct DiagnoseOptions {
     /// Smallest above-floor residual energy of a significant cell, as a fraction of its
     /// channel's signal energy (practical significance: 1e-5 is an NRMSE contribution of 0.3 %).
     pub min_excess: f64,
+    /// Model-form tolerance: a significant cell's above-floor residual must also exceed
+    /// `model_tol²` times the measured signal energy of the same cell (channel × band × phase),
+    /// i.e. an RMS mismatch of more than `model_tol` of what was measured there. A nominal
+    /// model never matches an independent plant to better than a few per cent in the bands
+    /// where the plant responds strongly (a 2 % damping error is 16× the noise in the body
+    /// band of a stiff sensor), and that is not an unmodelled effect.
+    pub model_tol: f64,
+    /// Relative tolerance of the calibrated nominal parameters inside the replay floor: the
+    /// refined replay also takes each calibrated factor off by ± `param_tol` (signs fixed per
+    /// run and parameter). Near the friction peak the open-loop wheel turns a 0.3 % friction
+    /// error into a lock within one window; such a residual is the model's sensitivity, not
+    /// an unmodelled effect.
+    pub param_tol: f64,
     /// Test the effect library (part 2).
     pub test_effects: bool,
     /// Settings of the effect tests.
@@ -192,6 +205,8 @@ impl Default for DiagnoseOptions {
             sig_ratio: 16.0,
             min_share: 0.02,
             min_excess: 1e-5,
+            model_tol: 0.05,
+            param_tol: 0.01,
             test_effects: true,
             effects: hypothesis::HypOptions::default(),
         }
@@ -222,6 +237,9 @@ pub struct Localisation {
     pub share: f64,
     /// Residual energy over the expected noise energy of the cell.
     pub ratio_to_noise: f64,
+    /// Above-floor residual RMS over the measured signal RMS of the same cell (0 when the
+    /// residual is at the floor); compared with [`DiagnoseOptions::model_tol`].
+    pub rel_to_signal: f64,
     /// Whether the cell is significant.
     pub significant: bool,
 }
@@ -494,6 +512,8 @@ pub struct Report {
     pub remaining: Vec<Localisation>,
     /// Screening score of every applicable effect (fraction of the residual energy removed).
     pub screening: BTreeMap<String, f64>,
+    /// The same on each effect's own signature channels (fraction of their residual energy).
+    pub screening_own: BTreeMap<String, f64>,
     /// Wheel-order bands (1×, 2×, 24× commutation) of the residual, by channel.
     pub order_map: Vec<OrderCell>,
     /// Status `unexplained` only: the missing force of each equation of motion, by sparse
@@ -540,7 +560,8 @@ pub struct RunSeries {
     pub dt: f64,
     /// Window starts.
     pub window_starts: Vec<f64>,
-    /// Replay floor: refined replay (reset jitter, half step, twice the tyre elements) minus the nominal replay,
+    /// Replay floor: refined replay (reset jitter, half step, twice the tyre elements, the
+    /// command half a sample late, the calibrated factors off by ± `param_tol`) minus the nominal replay,
     /// through the sensor stage (empty when not computed).
     pub floor: Vec<Vec<f64>>,
 }
@@ -706,7 +727,20 @@ pub(crate) fn analyse_run_with(
             // it half a sample late (input-reconstruction floor; near the friction peak the
             // open-loop wheel amplifies even that).
             let shifted = shift_command(run, 0.5 * median_dt(run.t()));
-            let alt = replay::replay_with(&fine, &shifted, run_index, factors, effects, &o2)?;
+            // The calibrated parameters within their tolerance, signs from the run and the
+            // parameter (reproducible, and independent between parameters).
+            let tilted: Vec<(CalParam, f64)> = factors
+                .iter()
+                .enumerate()
+                .map(|(q, (p, f))| {
+                    let h = run.id.bytes().fold(0x9E37_79B9_u64 ^ q as u64, |h, b| {
+                        (h ^ b as u64).wrapping_mul(0x0100_0000_01B3)
+                    });
+                    let sign = if (h >> 17) & 1 == 0 { 1.0 } else { -1.0 };
+                    (*p, f * (1.0 + sign * opts.param_tol))
+                })
+                .collect();
+            let alt = replay::replay_with(&fine, &shifted, run_index, &tilted, effects, &o2)?;
             OUTPUTS
                 .iter()
                 .enumerate()
@@ -1060,6 +1094,7 @@ pub(crate) fn gap_of(
     let mut e_res = vec![0.0; nc * nb * np];
     let mut e_noise = vec![0.0; nc * nb * np];
     let mut e_floor = vec![0.0; nc * nb * np];
+    let mut e_meas = vec![0.0; nc * nb * np];
     let mut n_s = vec![0usize; nc * nb * np];
     let mut per_channel = BTreeMap::new();
     let mut signal_energy = [0.0f64; 7];
@@ -1094,8 +1129,10 @@ pub(crate) fn gap_of(
             } else {
                 unit
             };
+            let m_c: Vec<f64> = m.iter().map(|v| v - mu).collect();
             for (b, band) in bands.iter().enumerate() {
                 let rb = bandpass(r, a.series.dt, band.hz[0], band.hz[1]);
+                let mb = bandpass(&m_c, a.series.dt, band.hz[0], band.hz[1]);
                 let nb_ = bandpass(&unit, a.series.dt, band.hz[0], band.hz[1]);
                 let fb = a
                     .series
@@ -1106,6 +1143,7 @@ pub(crate) fn gap_of(
                     let p = a.series.phase[i];
                     let k = (c * nb + b) * np + p;
                     e_res[k] += v * v;
+                    e_meas[k] += mb[i] * mb[i];
                     e_noise[k] += nb_[i] * nb_[i];
                     if let Some(f) = &fb {
                         e_floor[k] += f[i] * f[i];
@@ -1164,13 +1202,24 @@ pub(crate) fn gap_of(
                 // energy (dimensionless, comparable across channels).
                 let excess = ((e_res[k] - e_n) / signal_energy[c].max(1e-300)).max(0.0);
                 total_excess += excess;
-                cells.push((c, b, p, e_res[k] / e_n.max(1e-300), excess, ch, band, ph));
+                let rel = ((e_res[k] - e_n).max(0.0) / e_meas[k].max(1e-300)).sqrt();
+                cells.push((
+                    c,
+                    b,
+                    p,
+                    e_res[k] / e_n.max(1e-300),
+                    excess,
+                    rel,
+                    ch,
+                    band,
+                    ph,
+                ));
             }
         }
     }
     let mut gap_map: Vec<Localisation> = cells
         .iter()
-        .map(|(_, _, _, ratio, excess, ch, band, ph)| {
+        .map(|(_, _, _, ratio, excess, rel, ch, band, ph)| {
             let share = if total_excess > 0.0 {
                 excess / total_excess
             } else {
@@ -1183,9 +1232,11 @@ pub(crate) fn gap_of(
                 phase: (**ph).to_string(),
                 share,
                 ratio_to_noise: *ratio,
+                rel_to_signal: *rel,
                 significant: *ratio > opts.sig_ratio
                     && share >= opts.min_share
-                    && *excess >= opts.min_excess,
+                    && *excess >= opts.min_excess
+                    && *rel >= opts.model_tol,
             }
         })
         .collect();
@@ -1245,11 +1296,13 @@ fn nominal_stage(case: &Case, opts: &DiagnoseOptions) -> Result<NominalStage> {
 }
 
 /// What part 2 adds to the report.
+#[derive(Clone)]
 struct Part2 {
     status: String,
     effects: Vec<EffectEntry>,
     candidates: Vec<EffectEntry>,
     screening: BTreeMap<String, f64>,
+    screening_own: BTreeMap<String, f64>,
     gap_after: Gap,
     remaining: Vec<Localisation>,
 }
@@ -1270,8 +1323,11 @@ fn which_effect(
 ) -> Result<Part2> {
     let outcome = hypothesis::test_effects(case, opts, factors, analysed, floors, None)?;
     p.screening = outcome.screening;
+    p.screening_own = outcome.screening_own;
     p.candidates = outcome.candidates;
     p.effects = outcome.accepted;
+    let before = (p.gap_after.clone(), p.remaining.clone());
+    let mut after_runs: Vec<Analysed> = vec![];
     if let Some(m) = &outcome.model {
         let after = map_runs(&case.runs, |run| {
             let k = case
@@ -1313,11 +1369,128 @@ fn which_effect(
             indexes: g.indexes,
             cells,
         };
+        after_runs = after;
+    }
+    let coherence = |c: &Localisation, reach: &[&str]| -> f64 {
+        reach
+            .iter()
+            .map(|r| cell_coherence(&after_runs, &c.channel, r, c.band_hz, &c.phase))
+            .fold(0.0, f64::max)
+    };
+    if sensor_reach_check(&mut p, coherence) {
+        // Nothing accepted after all: the gap is the nominal one.
+        (p.gap_after, p.remaining) = before;
     }
     if !p.effects.is_empty() {
         p.status = "effect".into();
     }
     Ok(p)
+}
+
+/// A sensor-stage effect changes only what its own sensor reports. When every accepted effect
+/// is one and a significant gap is left in a channel none of them acts on, coherent with the
+/// residual of a channel they act on, the gap lies in the plant (seen by the other sensors
+/// too): the sensor effects are withdrawn and the status is
+/// `unexplained`, rather than a library effect named with false confidence. (Seeds 2026 and
+/// 2027: a brake-torque ripple, out of the library, was named wheel_speed_quantization both
+/// times, with the ripple's ax_body gap left untouched.) Returns whether it withdrew them.
+/// Largest |normalised cross-correlation| (lags ±50 samples, pooled over runs) of the
+/// residuals of channels `a` and `b`, band-passed to `band_hz` and restricted to `phase`.
+#[cfg(feature = "calibrate")]
+fn cell_coherence(runs: &[Analysed], a: &str, b: &str, band_hz: [f64; 2], phase: &str) -> f64 {
+    const MAX_LAG: isize = 50;
+    let (Some(ia), Some(ib)) = (sensors::output_index(a), sensors::output_index(b)) else {
+        return 0.0;
+    };
+    let Some(ph) = PHASES.iter().position(|p| *p == phase) else {
+        return 0.0;
+    };
+    let nl = (2 * MAX_LAG + 1) as usize;
+    let mut sxy = vec![0.0; nl];
+    let (mut sxx, mut syy) = (0.0, 0.0);
+    for r in runs {
+        let (Some(x), Some(y)) = (&r.series.resid[ia], &r.series.resid[ib]) else {
+            continue;
+        };
+        let dt = r.series.dt;
+        let mask = |v: &[f64]| -> Vec<f64> {
+            bandpass(v, dt, band_hz[0], band_hz[1])
+                .into_iter()
+                .zip(&r.series.phase)
+                .map(|(v, p)| if *p == ph { v } else { 0.0 })
+                .collect()
+        };
+        let (x, y) = (mask(x), mask(y));
+        let n = x.len().min(y.len()) as isize;
+        sxx += signal::energy(&x);
+        syy += signal::energy(&y);
+        for (k, lag) in (-MAX_LAG..=MAX_LAG).enumerate() {
+            let mut acc = 0.0;
+            for i in 0..n {
+                let j = i + lag;
+                if j >= 0 && j < n {
+                    acc += x[i as usize] * y[j as usize];
+                }
+            }
+            sxy[k] += acc;
+        }
+    }
+    let norm = (sxx * syy).sqrt();
+    if norm <= 0.0 {
+        return 0.0;
+    }
+    sxy.iter().fold(0.0f64, |m, v| m.max(v.abs() / norm))
+}
+
+/// Coherence above which a gap left in another channel is taken as the same phenomenon as the
+/// sensor channel's (pooled over runs, the chance level of a band-limited phase is ≈ 0.2–0.3).
+#[cfg(feature = "calibrate")]
+const REACH_COHERENCE: f64 = 0.5;
+
+#[cfg(feature = "calibrate")]
+fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) -> f64) -> bool {
+    let ids: Vec<effects::EffectId> = p
+        .effects
+        .iter()
+        .filter_map(|e| effects::EffectId::parse(&e.id))
+        .collect();
+    if ids.is_empty() || ids.iter().any(|id| id.stage() != effects::Stage::Sensor) {
+        return false;
+    }
+    let reach: Vec<&str> = ids
+        .iter()
+        .flat_map(|id| id.signature().channels.iter().copied())
+        .collect();
+    // Outside the reach, and coherent with a reached channel's residual in the same band and
+    // phase (the same plant phenomenon seen by two sensors; an unrelated model-form gap
+    // elsewhere, e.g. a second, missed effect, does not withdraw the sensor effect).
+    let outside: Vec<&Localisation> = p
+        .remaining
+        .iter()
+        .filter(|c| !reach.contains(&c.channel.as_str()))
+        .filter(|c| coherence(c, &reach) >= REACH_COHERENCE)
+        .collect();
+    if outside.is_empty() {
+        return false;
+    }
+    let mut chans: Vec<&str> = outside.iter().map(|c| c.channel.as_str()).collect();
+    chans.sort_unstable();
+    chans.dedup();
+    let share: f64 = outside.iter().map(|c| c.share).sum();
+    for c in p.candidates.iter_mut() {
+        if c.accepted == Some(true) && ids.iter().any(|id| id.id() == c.id) {
+            c.accepted = Some(false);
+            c.evidence
+                .insert("plant_gap_share_outside_reach".into(), share);
+            c.confounded_with.push(format!(
+                "withdrawn: a sensor-stage effect cannot explain the significant gap left in {}",
+                chans.join(", ")
+            ));
+        }
+    }
+    p.effects.clear();
+    p.status = "unexplained".into();
+    true
 }
 
 /// Runs the whole diagnosis of a case: where the gap lies, which effect causes it, how far it
@@ -1379,6 +1552,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         effects: vec![],
         candidates: vec![],
         screening: BTreeMap::new(),
+        screening_own: BTreeMap::new(),
         gap_after: gap_before.clone(),
         remaining: localisation.clone(),
     };
@@ -1395,6 +1569,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         effects: effects_out,
         candidates,
         screening,
+        screening_own,
         gap_after,
         remaining,
     } = part2;
@@ -1411,6 +1586,8 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     replay_info.insert("sig_ratio".into(), opts.sig_ratio);
     replay_info.insert("min_share".into(), opts.min_share);
     replay_info.insert("min_excess".into(), opts.min_excess);
+    replay_info.insert("model_tol".into(), opts.model_tol);
+    replay_info.insert("param_tol".into(), opts.param_tol);
     let report = Report {
         format: "siwms-diagnosis/1".into(),
         status,
@@ -1421,6 +1598,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         gap_before,
         remaining,
         screening,
+        screening_own,
         fallback: fallback_fits,
         order_map,
         case: case.name.clone(),

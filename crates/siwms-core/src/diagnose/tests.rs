@@ -561,3 +561,94 @@ fn out_of_library_progressive_spring_is_unexplained_not_a_library_effect() {
     // The fallback looked at every equation it has data for.
     assert!(!d.report.fallback.is_empty());
 }
+
+#[cfg(feature = "calibrate")]
+fn cell(channel: &str) -> Localisation {
+    Localisation {
+        channel: channel.into(),
+        band_hz: [4.0, 20.0],
+        band: "wheel_hop".into(),
+        phase: "abs_low_speed".into(),
+        share: 0.2,
+        ratio_to_noise: 50.0,
+        rel_to_signal: 0.5,
+        significant: true,
+    }
+}
+
+#[cfg(feature = "calibrate")]
+fn accepted(id: &str) -> EffectEntry {
+    EffectEntry {
+        id: id.into(),
+        params: BTreeMap::new(),
+        heldout_shrink: 0.5,
+        evidence: BTreeMap::new(),
+        accepted: Some(true),
+        step: Some(0),
+        confounded_with: vec![],
+        discriminate: None,
+    }
+}
+
+#[cfg(feature = "calibrate")]
+fn part2(effects: &[&str], remaining: &[&str]) -> Part2 {
+    let e: Vec<EffectEntry> = effects.iter().map(|id| accepted(id)).collect();
+    Part2 {
+        status: "effect".into(),
+        effects: e
+            .iter()
+            .map(|x| EffectEntry {
+                accepted: None,
+                ..x.clone()
+            })
+            .collect(),
+        candidates: e,
+        screening: BTreeMap::new(),
+        screening_own: BTreeMap::new(),
+        gap_after: Gap {
+            per_channel: BTreeMap::new(),
+            indexes: BTreeMap::new(),
+            cells: vec![],
+        },
+        remaining: remaining.iter().map(|c| cell(c)).collect(),
+    }
+}
+
+#[cfg(feature = "calibrate")]
+#[test]
+fn a_sensor_effect_that_leaves_a_gap_in_another_sensor_is_withdrawn() {
+    // The tone ring changes only omega_wheel: a gap left in ax_body lies in the plant.
+    let mut p = part2(&["wheel_speed_quantization"], &["omega_wheel", "ax_body"]);
+    // …unless the two residuals are unrelated.
+    assert!(!sensor_reach_check(&mut p.clone(), |_, _| 0.1));
+    assert!(sensor_reach_check(&mut p, |_, _| 0.9));
+    assert!(p.effects.is_empty());
+    assert_eq!(p.status, "unexplained");
+    assert_eq!(p.candidates[0].accepted, Some(false));
+    assert!(p.candidates[0]
+        .evidence
+        .contains_key("plant_gap_share_outside_reach"));
+}
+
+#[cfg(feature = "calibrate")]
+#[test]
+fn a_sensor_effect_whose_gap_stays_in_its_own_sensor_is_kept() {
+    let mut p = part2(&["wheel_speed_quantization"], &["omega_wheel"]);
+    assert!(!sensor_reach_check(&mut p, |_, _| 0.9));
+    assert_eq!(p.effects.len(), 1);
+    // accel_lowpass reaches az_body and ax_body.
+    let mut p = part2(&["accel_lowpass"], &["ax_body", "az_body"]);
+    assert!(!sensor_reach_check(&mut p, |_, _| 0.9));
+}
+
+#[cfg(feature = "calibrate")]
+#[test]
+fn a_plant_effect_among_the_accepted_keeps_the_sensor_effect() {
+    // brake_lag acts on the plant: the ax_body gap may be its imperfect form.
+    let mut p = part2(
+        &["brake_lag", "wheel_speed_quantization"],
+        &["ax_body", "omega_wheel"],
+    );
+    assert!(!sensor_reach_check(&mut p, |_, _| 0.9));
+    assert_eq!(p.effects.len(), 2);
+}
