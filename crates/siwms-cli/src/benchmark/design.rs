@@ -84,37 +84,41 @@ pub struct EffectSpec {
 /// The library effects (data_format.md's table) and the two out-of-library effects, with
 /// the parameter ranges of the benchmark (weak → strong, log-uniform). brake_lag and
 /// accel_lowpass were probed (measured strength ≈ 0.5× and ≈ 1.4× the noise at the weak end,
-/// ≥ 40× at the strong end); the others are first guesses until the generator has them.
+/// ≥ 40× at the strong end). The others were set from the strengths the generator measured on
+/// the 48 cases of seeds 2026 and 2027: almost every single effect came out ≥ 3×, so the weak
+/// ends were lowered (brake lag, friction, damper ratio, clearance, enveloping length, tone
+/// ring), and the eccentricity and the UEMF scale, never above 1.5× there, were raised (the UEMF only
+/// to 3: above it the rotor leaves its bearing equilibrium, `truth::effects::Uemf`).
 pub const EFFECTS: [EffectSpec; 11] = [
     EffectSpec {
         id: "brake_lag",
         in_library: true,
-        params: &[p("tau_s", 2e-4, 0.03), p("dead_time_s", 5e-5, 0.01)],
+        params: &[p("tau_s", 1e-4, 0.03), p("dead_time_s", 2e-5, 0.01)],
     },
     EffectSpec {
         id: "susp_friction",
         in_library: true,
-        params: &[p("f_c_n", 5.0, 150.0)],
+        params: &[p("f_c_n", 2.0, 150.0)],
     },
     EffectSpec {
         id: "damper_asymmetry",
         in_library: true,
-        params: &[p("ratio", 1.08, 3.0)],
+        params: &[p("ratio", 1.03, 3.0)],
     },
     EffectSpec {
         id: "bearing_clearance",
         in_library: true,
-        params: &[p("clearance_m", 5e-6, 2e-4)],
+        params: &[p("clearance_m", 2e-6, 2e-4)],
     },
     EffectSpec {
         id: "static_eccentricity",
         in_library: true,
-        params: &[p("m_e_kgm", 2e-4, 5e-3)],
+        params: &[p("m_e_kgm", 1e-3, 5e-2)],
     },
     EffectSpec {
         id: "road_enveloping",
         in_library: true,
-        params: &[p("length_m", 0.02, 0.25)],
+        params: &[p("length_m", 0.01, 0.25)],
     },
     EffectSpec {
         id: "wheel_speed_quantization",
@@ -122,11 +126,11 @@ pub const EFFECTS: [EffectSpec; 11] = [
         params: &[
             ParamRange {
                 key: "teeth",
-                weak: 120.0,
+                weak: 200.0,
                 strong: 24.0,
                 integer: true,
             },
-            p("latency_s", 0.0003, 0.005),
+            p("latency_s", 0.0001, 0.005),
         ],
     },
     EffectSpec {
@@ -137,7 +141,7 @@ pub const EFFECTS: [EffectSpec; 11] = [
     EffectSpec {
         id: "uemf",
         in_library: true,
-        params: &[p("scale", 0.15, 1.5)],
+        params: &[p("scale", 0.5, 3.0)],
     },
     EffectSpec {
         id: "progressive_spring",
