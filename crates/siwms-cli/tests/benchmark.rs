@@ -125,9 +125,12 @@ fn effect_parameters_are_log_uniform_between_weak_and_strong() {
     let weak = design::draw_effect(spec, 0.0);
     let strong = design::draw_effect(spec, 1.0);
     let mid = design::draw_effect(spec, 0.5);
-    assert!((weak.params["tau_s"] - 2e-4).abs() < 1e-15);
-    assert!((strong.params["tau_s"] - 0.03).abs() < 1e-12);
-    assert!((mid.params["tau_s"] - (2e-4f64 * 0.03).sqrt()).abs() < 1e-12);
+    let r = spec.params.iter().find(|p| p.key == "tau_s").unwrap();
+    assert!(r.weak < r.strong);
+    assert!((weak.params["tau_s"] - r.weak).abs() < 1e-15);
+    assert!((strong.params["tau_s"] - r.strong).abs() < 1e-12);
+    // Log-uniform: the middle draw is the geometric mean.
+    assert!((mid.params["tau_s"] - (r.weak * r.strong).sqrt()).abs() < 1e-12);
     let q = design::draw_effect(
         design::effect_spec("wheel_speed_quantization").unwrap(),
         0.3,
