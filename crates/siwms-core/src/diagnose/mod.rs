@@ -240,6 +240,9 @@ pub struct Localisation {
     /// Above-floor residual RMS over the measured signal RMS of the same cell (0 when the
     /// residual is at the floor); compared with [`DiagnoseOptions::model_tol`].
     pub rel_to_signal: f64,
+    /// The cell's residual energy over its expected noise + floor energy in each run (run id →
+    /// ratio): which runs carry the gap (e.g. only the wet ones, only those with the motor on).
+    pub by_run: BTreeMap<String, f64>,
     /// Whether the cell is significant.
     pub significant: bool,
 }
@@ -1096,6 +1099,11 @@ pub(crate) fn gap_of(
     let mut e_floor = vec![0.0; nc * nb * np];
     let mut e_meas = vec![0.0; nc * nb * np];
     let mut n_s = vec![0usize; nc * nb * np];
+    // Per run: residual and expected (noise + replay floor, noise scaled below) energy.
+    let nr = analysed.len();
+    let mut e_res_run = vec![0.0; nr * nc * nb * np];
+    let mut e_noise_run = vec![0.0; nr * nc * nb * np];
+    let mut e_floor_run = vec![0.0; nr * nc * nb * np];
     let mut per_channel = BTreeMap::new();
     let mut signal_energy = [0.0f64; 7];
     let mut whiteness = BTreeMap::new();
@@ -1103,7 +1111,7 @@ pub(crate) fn gap_of(
         let (mut rr, mut mm, mut n) = (0.0, 0.0, 0usize);
         let mut lb = Vec::new();
         let (mut xb, mut xm) = (0.0f64, 0.0f64);
-        for a in analysed {
+        for (ir, a) in analysed.iter().enumerate() {
             let (Some(r), Some(m)) = (&a.series.resid[c], &a.series.meas[c]) else {
                 continue;
             };
@@ -1145,8 +1153,12 @@ pub(crate) fn gap_of(
                     e_res[k] += v * v;
                     e_meas[k] += mb[i] * mb[i];
                     e_noise[k] += nb_[i] * nb_[i];
+                    let kr = ir * nc * nb * np + k;
+                    e_res_run[kr] += v * v;
+                    e_noise_run[kr] += nb_[i] * nb_[i];
                     if let Some(f) = &fb {
                         e_floor[k] += f[i] * f[i];
+                        e_floor_run[kr] += f[i] * f[i];
                     }
                     n_s[k] += 1;
                 }
@@ -1203,6 +1215,14 @@ pub(crate) fn gap_of(
                 let excess = ((e_res[k] - e_n) / signal_energy[c].max(1e-300)).max(0.0);
                 total_excess += excess;
                 let rel = ((e_res[k] - e_n).max(0.0) / e_meas[k].max(1e-300)).sqrt();
+                let mut by_run = BTreeMap::new();
+                for (ir, a) in analysed.iter().enumerate() {
+                    let kr = ir * nc * nb * np + k;
+                    let e_nr = s2 * e_noise_run[kr] + e_floor_run[kr];
+                    if e_nr > 0.0 {
+                        by_run.insert(a.series.id.clone(), e_res_run[kr] / e_nr);
+                    }
+                }
                 cells.push((
                     c,
                     b,
@@ -1210,6 +1230,7 @@ pub(crate) fn gap_of(
                     e_res[k] / e_n.max(1e-300),
                     excess,
                     rel,
+                    by_run,
                     ch,
                     band,
                     ph,
@@ -1219,7 +1240,7 @@ pub(crate) fn gap_of(
     }
     let mut gap_map: Vec<Localisation> = cells
         .iter()
-        .map(|(_, _, _, ratio, excess, rel, ch, band, ph)| {
+        .map(|(_, _, _, ratio, excess, rel, by_run, ch, band, ph)| {
             let share = if total_excess > 0.0 {
                 excess / total_excess
             } else {
@@ -1233,6 +1254,7 @@ pub(crate) fn gap_of(
                 share,
                 ratio_to_noise: *ratio,
                 rel_to_signal: *rel,
+                by_run: by_run.clone(),
                 significant: *ratio > opts.sig_ratio
                     && share >= opts.min_share
                     && *excess >= opts.min_excess
@@ -1815,13 +1837,32 @@ pub fn markdown(r: &Report) -> String {
     } else {
         let _ = writeln!(
             s,
-            "| channel | band | Hz | phase | share | E/E_noise |\n|---|---|---|---|---|---|"
+            "| channel | band | Hz | phase | share | E/E_noise | of signal | runs above the threshold |\n|---|---|---|---|---|---|---|---|"
         );
+        let sig = r.replay.get("sig_ratio").copied().unwrap_or(16.0);
         for c in r.localisation.iter().take(20) {
+            let runs: Vec<String> = c
+                .by_run
+                .iter()
+                .filter(|(_, v)| **v > sig)
+                .map(|(k, v)| format!("{k} ({v:.0})"))
+                .collect();
             let _ = writeln!(
                 s,
-                "| {} | {} | {:.1}–{:.1} | {} | {:.3} | {:.1} |",
-                c.channel, c.band, c.band_hz[0], c.band_hz[1], c.phase, c.share, c.ratio_to_noise
+                "| {} | {} | {:.1}–{:.1} | {} | {:.3} | {:.1} | {:.1} % | {} |",
+                c.channel,
+                c.band,
+                c.band_hz[0],
+                c.band_hz[1],
+                c.phase,
+                c.share,
+                c.ratio_to_noise,
+                100.0 * c.rel_to_signal,
+                if runs.is_empty() {
+                    "none alone".to_string()
+                } else {
+                    runs.join(", ")
+                }
             );
         }
         s.push('\n');

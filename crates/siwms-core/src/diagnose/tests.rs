@@ -539,6 +539,12 @@ fn injected_brake_lag_is_localised_in_the_wheel_and_longitudinal_channels_while_
         ["brake_onset", "abs_high_speed", "abs_low_speed"].contains(&top.phase.as_str()),
         "{top:?}"
     );
+    // Per run: the lag shows in both braking runs and the constant-speed run has no braking
+    // phase, so it carries nothing of this cell.
+    assert!(!top.by_run.contains_key("c30_C"), "{:?}", top.by_run);
+    for id in ["b30_B", "b40_B_wet"] {
+        assert!(top.by_run[id] > 16.0, "{id}: {:?}", top.by_run);
+    }
 }
 
 #[test]
@@ -572,6 +578,7 @@ fn cell(channel: &str) -> Localisation {
         share: 0.2,
         ratio_to_noise: 50.0,
         rel_to_signal: 0.5,
+        by_run: BTreeMap::new(),
         significant: true,
     }
 }
