@@ -1420,39 +1420,47 @@ fn which_effect(
 /// residuals of channels `a` and `b`, band-passed to `band_hz` and restricted to `phase`.
 #[cfg(feature = "calibrate")]
 fn cell_coherence(runs: &[Analysed], a: &str, b: &str, band_hz: [f64; 2], phase: &str) -> f64 {
-    const MAX_LAG: isize = 50;
     let (Some(ia), Some(ib)) = (sensors::output_index(a), sensors::output_index(b)) else {
         return 0.0;
     };
     let Some(ph) = PHASES.iter().position(|p| *p == phase) else {
         return 0.0;
     };
-    let nl = (2 * MAX_LAG + 1) as usize;
+    let pairs: Vec<(Vec<f64>, Vec<f64>)> = runs
+        .iter()
+        .filter_map(|r| {
+            let (Some(x), Some(y)) = (&r.series.resid[ia], &r.series.resid[ib]) else {
+                return None;
+            };
+            let mask = |v: &[f64]| -> Vec<f64> {
+                bandpass(v, r.series.dt, band_hz[0], band_hz[1])
+                    .into_iter()
+                    .zip(&r.series.phase)
+                    .map(|(v, p)| if *p == ph { v } else { 0.0 })
+                    .collect()
+            };
+            Some((mask(x), mask(y)))
+        })
+        .collect();
+    pooled_max_xcorr(&pairs, 50)
+}
+
+/// max over lags |Σ_runs Σ_i x_i y_(i+lag)| / √(Σ x² Σ y²), lags −max_lag..=max_lag: the
+/// cross-correlation of several records pooled before the maximum (each record alone is too
+/// short for a band-limited phase).
+#[cfg(feature = "calibrate")]
+fn pooled_max_xcorr(pairs: &[(Vec<f64>, Vec<f64>)], max_lag: isize) -> f64 {
+    let nl = (2 * max_lag + 1) as usize;
     let mut sxy = vec![0.0; nl];
     let (mut sxx, mut syy) = (0.0, 0.0);
-    for r in runs {
-        let (Some(x), Some(y)) = (&r.series.resid[ia], &r.series.resid[ib]) else {
-            continue;
-        };
-        let dt = r.series.dt;
-        let mask = |v: &[f64]| -> Vec<f64> {
-            bandpass(v, dt, band_hz[0], band_hz[1])
-                .into_iter()
-                .zip(&r.series.phase)
-                .map(|(v, p)| if *p == ph { v } else { 0.0 })
-                .collect()
-        };
-        let (x, y) = (mask(x), mask(y));
+    for (x, y) in pairs {
         let n = x.len().min(y.len()) as isize;
-        sxx += signal::energy(&x);
-        syy += signal::energy(&y);
-        for (k, lag) in (-MAX_LAG..=MAX_LAG).enumerate() {
+        sxx += signal::energy(&x[..n as usize]);
+        syy += signal::energy(&y[..n as usize]);
+        for (k, lag) in (-max_lag..=max_lag).enumerate() {
             let mut acc = 0.0;
-            for i in 0..n {
-                let j = i + lag;
-                if j >= 0 && j < n {
-                    acc += x[i as usize] * y[j as usize];
-                }
+            for i in 0.max(-lag)..n.min(n - lag) {
+                acc += x[i as usize] * y[(i + lag) as usize];
             }
             sxy[k] += acc;
         }

@@ -659,3 +659,27 @@ fn a_plant_effect_among_the_accepted_keeps_the_sensor_effect() {
     assert!(!sensor_reach_check(&mut p, |_, _| 0.9));
     assert_eq!(p.effects.len(), 2);
 }
+
+#[cfg(feature = "calibrate")]
+#[test]
+fn pooled_cross_correlation_finds_a_delayed_copy_and_not_independent_noise() {
+    let mut g = sensors::Gaussian::new(3);
+    let mut rec = |n: usize| -> Vec<f64> { (0..n).map(|_| g.sample()).collect() };
+    // y is x delayed by 12 samples, in two records: |ρ| ≈ 1 at lag 12.
+    let pairs: Vec<(Vec<f64>, Vec<f64>)> = (0..2)
+        .map(|_| {
+            let x = rec(3000);
+            let mut y = vec![0.0; 12];
+            y.extend_from_slice(&x[..3000 - 12]);
+            (x, y)
+        })
+        .collect();
+    let r = pooled_max_xcorr(&pairs, 50);
+    assert!(r > 0.99, "{r}");
+    // Independent white noise, 6000 samples: the maximum of 101 lags of |N(0, 1/6000)| stays
+    // below 5/√6000 ≈ 0.065.
+    let pairs: Vec<(Vec<f64>, Vec<f64>)> = (0..2).map(|_| (rec(3000), rec(3000))).collect();
+    let r = pooled_max_xcorr(&pairs, 50);
+    assert!(r < 0.065, "{r}");
+    assert!(r < REACH_COHERENCE);
+}
