@@ -342,6 +342,14 @@ pub fn ess_inflation(r: &[f64]) -> f64 {
 mod tests {
     use super::*;
 
+    /// Whitened residuals (σ = 0.01) of y = e^θ·x.
+    fn line_residuals(xs: &[f64], ys: &[f64], theta: f64) -> Vec<f64> {
+        xs.iter()
+            .zip(ys)
+            .map(|(x, y)| (y - theta.exp() * x) / 0.01)
+            .collect()
+    }
+
     #[test]
     fn recovers_a_linear_model_within_its_uncertainty() {
         // y = a·x with a = e^0.2, noise 0.01; one log-factor.
@@ -351,13 +359,7 @@ mod tests {
             .iter()
             .map(|x| 0.2f64.exp() * x + 0.01 * g.sample())
             .collect();
-        let f = |th: &[f64]| -> Result<Vec<f64>> {
-            Ok(xs
-                .iter()
-                .zip(&ys)
-                .map(|(x, y)| (y - th[0].exp() * x) / 0.01)
-                .collect())
-        };
+        let f = |th: &[f64]| -> Result<Vec<f64>> { Ok(line_residuals(&xs, &ys, th[0])) };
         let r = calibrate(&f, 1, &CalOptions::default()).unwrap();
         let err = r.factors[0].ln() - 0.2;
         assert!(err.abs() < 3.0 * r.sigma_log[0], "{err} {}", r.sigma_log[0]);
@@ -377,11 +379,7 @@ mod tests {
                     message: "diverged".into(),
                 });
             }
-            Ok(xs
-                .iter()
-                .zip(&ys)
-                .map(|(x, y)| (y - th[0].exp() * x) / 0.01)
-                .collect())
+            Ok(line_residuals(&xs, &ys, th[0]))
         };
         let r = calibrate(&f, 1, &CalOptions::default()).unwrap();
         assert!(

@@ -212,6 +212,26 @@ fn diff_dot(a: &[RunResid], b: &[RunResid], chs: &[usize]) -> (f64, f64) {
     (dd, dr)
 }
 
+/// Every output channel ([`super::sensors::OUTPUTS`] indexes).
+const ALL_CHANNELS: [usize; 7] = [0, 1, 2, 3, 4, 5, 6];
+
+/// The screening's linear prediction along d = r(g) − r₀ (`dd` = ‖d‖², `dr` = d·r₀): the
+/// best factor α (|α| ≤ 3, α ≥ 0 unless the effect is signed), the energy drop it predicts as
+/// a fraction of `e0`, and the main parameter at strength α·g. None when d = 0.
+fn scaled_step(id: EffectId, g: f64, dd: f64, dr: f64, e0: f64) -> Option<(f64, f64)> {
+    if dd <= 0.0 {
+        return None;
+    }
+    let lo = if id.signed() { -3.0 } else { 0.0 };
+    let alpha = (-dr / dd).clamp(lo, 3.0);
+    let pred = -(2.0 * alpha * dr + alpha * alpha * dd) / e0.max(1e-300);
+    let spec = id.params()[0];
+    let main = id
+        .from_strength(alpha * id.strength_of(g))
+        .clamp(spec.lo, spec.hi);
+    Some((pred, main))
+}
+
 /// Signature channels of an effect as [`super::sensors::OUTPUTS`] indexes.
 fn own_channels(id: EffectId) -> Vec<usize> {
     id.signature()
@@ -674,14 +694,7 @@ pub(crate) fn test_effects(
                     if none_or(best_own.as_ref(), |b| actual > b.0) {
                         best_own = Some((actual, ev.clone()));
                     }
-                    if dd > 0.0 {
-                        let lo = if id.signed() { -3.0 } else { 0.0 };
-                        let alpha = (-dr / dd).clamp(lo, 3.0);
-                        let pred = -(2.0 * alpha * dr + alpha * alpha * dd) / e0_own.max(1e-300);
-                        let spec = id.params()[0];
-                        let main = id
-                            .from_strength(alpha * id.strength_of(g))
-                            .clamp(spec.lo, spec.hi);
+                    if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0_own) {
                         if none_or(best_own.as_ref(), |b| pred > b.0) {
                             let mut st = ev.clone();
                             st.values[0] = main;
@@ -693,21 +706,8 @@ pub(crate) fn test_effects(
                 // scaled by the best factor α (≤ 3× the grid strength, α ≥ 0 unless the
                 // effect is signed): a grid that brackets the truth badly still finds it.
                 {
-                    let (mut dd, mut dr) = (0.0, 0.0);
-                    for ((a, _), (b, _)) in r_g.iter().zip(&r0) {
-                        for (x, y) in a.iter().zip(b) {
-                            dd += (x - y) * (x - y);
-                            dr += (x - y) * y;
-                        }
-                    }
-                    if dd > 0.0 {
-                        let lo = if id.signed() { -3.0 } else { 0.0 };
-                        let alpha = (-dr / dd).clamp(lo, 3.0);
-                        let pred = -(2.0 * alpha * dr + alpha * alpha * dd) / e0.max(1e-300);
-                        let spec = id.params()[0];
-                        let main = id
-                            .from_strength(alpha * id.strength_of(g))
-                            .clamp(spec.lo, spec.hi);
+                    let (dd, dr) = diff_dot(&r_g, &r0, &ALL_CHANNELS);
+                    if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0) {
                         if pred > 0.0 && none_or(best.as_ref(), |b| pred > b.score) {
                             let mut start = ev.clone();
                             start.values[0] = main;
