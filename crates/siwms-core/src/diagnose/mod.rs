@@ -1239,7 +1239,7 @@ pub(crate) fn gap_of(
         }
     }
     let mut gap_map: Vec<Localisation> = cells
-        .iter()
+        .into_iter()
         .map(|(_, _, _, ratio, excess, rel, by_run, ch, band, ph)| {
             let share = if total_excess > 0.0 {
                 excess / total_excess
@@ -1252,13 +1252,13 @@ pub(crate) fn gap_of(
                 band: band.name.clone(),
                 phase: (**ph).to_string(),
                 share,
-                ratio_to_noise: *ratio,
-                rel_to_signal: *rel,
-                by_run: by_run.clone(),
-                significant: *ratio > opts.sig_ratio
+                ratio_to_noise: ratio,
+                rel_to_signal: rel,
+                by_run,
+                significant: ratio > opts.sig_ratio
                     && share >= opts.min_share
-                    && *excess >= opts.min_excess
-                    && *rel >= opts.model_tol,
+                    && excess >= opts.min_excess
+                    && rel >= opts.model_tol,
             }
         })
         .collect();
