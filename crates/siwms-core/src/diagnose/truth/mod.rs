@@ -59,8 +59,8 @@
 //!   `T_brake_cmd`) and its motor torque T_IWM, and at every window start (t = 0 for the
 //!   cruise before the onset, then every [`STRENGTH_WINDOW_S`] = 0.2 s from the onset to the end)
 //!   its full plant state y (28 states). Per window, the effect-free plant (raw road, no truth
-//!   effect, no UEMF, the SRM replaced by its logged torque; same fine step, RK4) starts from
-//!   that y and is driven by [`Phase::Prescribed`] { t_cal = command, t_rotor = T_IWM } (cruise:
+//!   effect, no UEMF, the SRM replaced by its logged torque; same fine step, RK4) continues from
+//!   its own state (see below) with v and ω of that y and is driven by [`Phase::Prescribed`] { t_cal = command, t_rotor = T_IWM } (cruise:
 //!   the drive torque), both linear between the logged fine steps. Effect states that are not
 //!   plant states (LuGre bristles, lag line, tone ring, accelerometer low-pass) are absent in
 //!   the twin. The declared sensor bandwidths run in both: the with-effect run carries an
@@ -75,12 +75,13 @@
 //! beyond the friction peak the wheel slip is unstable without the ABS, so an effect that
 //! changes the wheel torque balance (brake lag, ripple, strut friction through F_z) grows
 //! within a window in the twin just as it does in the diagnosis' replay; on braking runs such
-//! effects can measure *more* than with the whole-run twin. The full-state restart also costs
-//! something for effects that shift the loaded equilibrium of a stiff mode: with
-//! `bearing_clearance` the braking load deflects the Hertzian bearing differently from k_bear,
-//! so each window starts the twin's rotor off its own equilibrium and the bearing mode rings
-//! (az_axle), which the diagnosis' replay (it re-initialises only v_vehicle and omega_wheel)
-//! does not see.
+//! effects can measure *more* than with the whole-run twin. The twin is never restarted from
+//! the with-effect plant state: it runs its own 0.5 s pre-roll from the run's initial condition
+//! and then carries its state across the windows, taking only v, ω, the travelled distance and
+//! the slip from the with-effect run (what the diagnosis' replay takes from the measurements).
+//! A full-state restart started the effect-free plant from a state deflected by forces it lacks
+//! (a Hertzian bearing, strut friction holding the strut) and measured its ringing: 8–14× the
+//! effect's own az_axle signal on a bearing clearance (seed-2029 case c016: 16.3× → 1.2×).
 
 pub mod effects;
 
@@ -961,6 +962,7 @@ fn windowed_sums(
     twin: &Plant<'_>,
     rec: &Recorder,
     t_drive: f64,
+    pre_roll: (f64, &[f64; N]),
     t_end: f64,
 ) -> Result<[(f64, usize); 7]> {
     let mut acc = [(0.0f64, 0usize); 7];
@@ -969,7 +971,32 @@ fn windowed_sums(
     };
     let method = Method::Rk4 { dt: rec.fine_dt };
     let quiet = &mut |_s: &StepView<'_, N>| ControlFlow::Continue(());
-    let mut y_twin: Option<[f64; N]> = None;
+    // The twin's own pre-roll, from the initial condition of the with-effect run: before the
+    // onset there is no feedback loop, so the twin of the cruise is the whole-run twin. Started
+    // from the with-effect state at t = 0 instead, the effect-free plant began with the effect's
+    // forces missing from a deflected state (a Hertzian bearing, strut friction holding the
+    // strut, a progressive spring) and rang: on a bearing clearance that ringing was 20× the
+    // effect itself in az_axle, and the case was called strong.
+    let (t_pre, y_ic) = pre_roll;
+    let mut y_twin: Option<[f64; N]> = if t_pre > 0.0 {
+        let mut sys = TwinSys {
+            plant: twin,
+            inputs: &log.inputs,
+            hint: 0,
+            braking: false,
+            t_drive,
+            bw: [None; 7],
+            z_offset: rec.z_offset,
+            dt_out: rec.dt_out,
+            fine_dt: rec.fine_dt,
+            t_stop: -t_pre,
+            out: Vec::new(),
+        };
+        let no_event = None::<&mut Event<fn(f64, &[f64; N]) -> f64>>;
+        Some(integrate::integrate(&method, &mut sys, -t_pre, y_ic, 0.0, no_event, quiet)?.y)
+    } else {
+        None
+    };
     let mut bw_twin = None;
     for (m, w) in log.windows.iter().enumerate() {
         let (t1, t_stop) = match log.windows.get(m + 1) {
@@ -996,11 +1023,12 @@ fn windowed_sums(
         if k0 >= 0.0 && (w.t0 - k0 * rec.dt_out).abs() <= 0.5 * rec.fine_dt {
             sys.out.push((k0 as usize, w.twin_out));
         }
-        // The twin carries its own state from window to window and takes only what the
-        // diagnosis' replay takes from the measurements: v and ω (all longitudinal velocities
-        // and both wheel speeds shifted alike), the travelled distance and the kinematic slip.
-        // Restarting it from the with-effect state instead would start an effect-free rotor
-        // off its own equilibrium (e.g. on a Hertzian bearing) and measure the ringing.
+        // The twin carries its own state from window to window (from its pre-roll into the
+        // first) and takes only what the diagnosis' replay takes from the measurements: v and
+        // ω (all longitudinal velocities and both wheel speeds shifted alike), the travelled
+        // distance and the kinematic slip. Restarting it from the with-effect state instead
+        // would start an effect-free rotor off its own equilibrium (e.g. on a Hertzian
+        // bearing) and measure the ringing.
         let y0 = match &y_twin {
             None => w.y,
             Some(prev) => {
@@ -1227,7 +1255,13 @@ fn simulate_run(
         tcfg.motor.uemf = false;
         let mut tp = Plant::new(&tcfg, &road)?;
         tp.friction.c1 *= mu_scale;
-        Some(windowed_sums(&tp, &rec, ic.t_drive, t_end)?)
+        Some(windowed_sums(
+            &tp,
+            &rec,
+            ic.t_drive,
+            (t_pre, &ic.y0),
+            t_end,
+        )?)
     } else {
         None
     };
@@ -1353,6 +1387,29 @@ motor_on = true
             "az_axle",
             0.1,
         );
+    }
+
+    #[test]
+    fn braking_strength_has_no_restart_ringing() {
+        // The Hertzian bearing is stiffer than k_bear about the same static position: an
+        // effect-free twin started from the with-effect state at t = 0 rings in az_axle (it
+        // measured 16× the noise on a case whose whole-run difference was about 1×). With its
+        // own pre-roll, the braking run's strength stays of the order of a cruise run's at the
+        // same speed and road (the braking load changes the bearing's operating point a little).
+        let strength = |manoeuvre: &str| {
+            let text = format!(
+                "name = \"t\"\nseed = 5\ntruth_dt = 1e-5\nsample_rate_hz = 1000.0\n\
+                 t_cruise = 0.3\n{SENSORS}\n[effects]\n\
+                 bearing_clearance = {{ clearance_m = 5e-5 }}\n\
+                 [[run]]\nid = \"r\"\nmanoeuvre = \"{manoeuvre}\"\nv0_kmh = 54.0\n\
+                 road_class = \"C\"\nroad_seed = 7\nduration_s = 0.3\n"
+            );
+            let g = GenConfig::from_toml_str(&text).unwrap();
+            generate(&g).unwrap().strength_by_channel["az_axle"]
+        };
+        let (b, c) = (strength("abs_braking"), strength("constant_speed"));
+        eprintln!("az_axle strength: braking {b}, cruise {c}");
+        assert!(b > 0.0 && b < 3.0 * c, "braking {b}, cruise {c}");
     }
 
     #[test]
