@@ -153,7 +153,10 @@ const P_BRAKE_LAG: [ParamSpec; 2] = [
 ];
 const P_SUSP_FRICTION: [ParamSpec; 1] = [pspec("f_c_n", "N", 2.0, 600.0, Scale::Log)];
 const P_DAMPER_ASYMMETRY: [ParamSpec; 1] = [pspec("ratio", "-", 0.2, 5.0, Scale::Log)];
-const P_BEARING_CLEARANCE: [ParamSpec; 1] = [pspec("clearance_m", "m", 2e-6, 1e-3, Scale::Log)];
+const P_BEARING_CLEARANCE: [ParamSpec; 2] = [
+    pspec("clearance_m", "m", 2e-6, 1e-3, Scale::Log),
+    pspec("softness", "-", 0.02, 3.0, Scale::Log),
+];
 const P_STATIC_ECCENTRICITY: [ParamSpec; 2] = [
     pspec("m_e_kgm", "kg·m", 1e-5, 0.1, Scale::Log),
     ParamSpec {
@@ -241,7 +244,7 @@ impl EffectId {
             BrakeLag => &[0.0007, 0.002, 0.005, 0.012, 0.035, 0.1],
             SuspFriction => &[10.0, 40.0, 150.0],
             DamperAsymmetry => &[0.5, 2.0],
-            BearingClearance => &[4e-6, 2e-5, 1e-4, 4e-4],
+            BearingClearance => &[1e-5, 4e-5, 8e-5, 1.3e-4],
             StaticEccentricity => &[3e-4, 3e-3, 2e-2],
             RoadEnveloping => &[0.04, 0.12, 0.3],
             WheelSpeedQuantization => &[100.0, 40.0, 16.0],
@@ -279,6 +282,7 @@ impl EffectId {
         match self {
             BrakeLag => &[0.005],
             StaticEccentricity => &[0.0],
+            BearingClearance => &[1.0],
             WheelSpeedQuantization => &[0.001],
             _ => &[],
         }
@@ -398,7 +402,7 @@ impl EffectId {
             BrakeLag => "first-order lag τ and dead time d between T_brake_cmd and the applied caliper torque",
             SuspFriction => "smoothed Coulomb force F_c·tanh(v/5 mm/s) in parallel with the strut",
             DamperAsymmetry => "bilinear damper: c_rebound/c_compression = ratio, mean c_sus",
-            BearingClearance => "linear dead zone of radius c on the radial rotor-stator displacement",
+            BearingClearance => "radial contact with clearance c: spring k_bear·δ_0/(δ_0 − c) on max(|δ| − c, 0), keeping the static load at the nominal deflection δ_0",
             StaticEccentricity => "rotating force m_e·ω² at the wheel angle + a per-run phase",
             RoadEnveloping => "zero-phase exponential smoothing of the measured road over a length ℓ",
             WheelSpeedQuantization => "mean of ω over one tooth period 2π/(N ω), reported with a latency",
@@ -452,8 +456,9 @@ pub struct PlantAddons {
     pub coulomb_n: Option<f64>,
     /// Damper (compression, rebound) coefficients replacing c_sus, N·s/m.
     pub asym: Option<(f64, f64)>,
-    /// Bearing clearance c and k_bear, (m, N/m).
-    pub clearance: Option<(f64, f64)>,
+    /// Bearing clearance c (m), contact softness (-), k_bear (N/m) and the static bearing
+    /// deflection W_b/k_bear (m).
+    pub clearance: Option<(f64, f64, f64, f64)>,
     /// Imbalance m·e (kg·m) and phase (rad).
     pub imbalance: Option<(f64, f64)>,
     /// UEMF negative stiffness per N·m of motor torque, N/m/(N·m), with the static bearing sag
@@ -467,8 +472,9 @@ pub struct PlantAddons {
 /// Width of the velocity smoothing of the Coulomb and asymmetry forms, m/s.
 pub const V_SMOOTH: f64 = 0.005;
 
-/// Half-width of the smoothing of the clearance dead zone, as a fraction of the clearance.
-pub const DZ_SMOOTH: f64 = 0.1;
+/// Largest clearance of the library form, as a fraction of the static bearing deflection: the
+/// contact stiffness k_bear·δ_0/(δ_0 − c) that keeps the static load is then 20 k_bear.
+pub const CLEARANCE_MAX_OF_SAG: f64 = 0.95;
 
 impl PlantAddons {
     /// Whether any plant-stage effect is present.
@@ -494,7 +500,14 @@ impl PlantAddons {
                     let c_comp = 2.0 * c_sus / (1.0 + r);
                     a.asym = Some((c_comp, r * c_comp));
                 }
-                BearingClearance => a.clearance = Some((e.get("clearance_m", run), k_bear)),
+                BearingClearance => {
+                    a.clearance = Some((
+                        e.get("clearance_m", run),
+                        e.get("softness", run),
+                        k_bear,
+                        sag.abs(),
+                    ))
+                }
                 StaticEccentricity => {
                     a.imbalance = Some((e.get("m_e_kgm", run), e.get("phase_rad", run)))
                 }
@@ -524,17 +537,32 @@ impl PlantAddons {
         }
         let dz = y[idx::Z_MR] - y[idx::Z_MS];
         let dx = y[idx::X_MR] - y[idx::X_MS];
-        if let Some((c, k)) = self.clearance {
-            // Radial dead zone, smoothed over ±DZ_SMOOTH·c: the bearing spring acts on
-            // max(|δ| − c, 0) along δ. Extra force = that minus the nominal k·δ.
+        if let Some((c, soft, k, sag)) = self.clearance {
+            // Radial contact with clearance c: a spring k_c on the penetration max(|δ| − c, 0)
+            // along δ, its corner smoothed (softplus) over ± soft·min(c, δ_0 − c), k_c chosen
+            // so that the static bearing load W_b = k·δ_0 is carried at the nominal static
+            // deflection δ_0 (k_bear is the secant stiffness measured at that load):
+            // k_c = k·δ_0/pen(δ_0). Extra force = that minus k·δ. A small softness is a
+            // sharp-edged contact (piecewise linear); about 1 the contact stiffens
+            // progressively through the operating point, as a rolling-element contact does.
+            // Without a static deflection (no sag given) it is the plain dead zone, k_c = k.
+            let c = if sag > 0.0 {
+                c.min(CLEARANCE_MAX_OF_SAG * sag)
+            } else {
+                c
+            };
+            let gap = if sag > 0.0 { c.min(sag - c) } else { c };
+            let w = (soft * gap).max(1e-12);
+            let pen = |r: f64| {
+                let e = r - c;
+                0.5 * (e + (e * e + w * w).sqrt()) // softplus-like, ≥ 0
+            };
+            let k_c = if sag > 0.0 { k * sag / pen(sag) } else { k };
             let r = (dz * dz + dx * dx).sqrt();
             if r > 1e-15 {
-                let w = (DZ_SMOOTH * c).max(1e-12);
-                let e = r - c;
-                let pen = 0.5 * (e + (e * e + w * w).sqrt()); // softplus-like, ≥ 0
-                let scale = pen / r - 1.0;
-                f.f_bv += k * scale * dz;
-                f.f_bl += k * scale * dx;
+                let scale = k_c * pen(r) / r - k;
+                f.f_bv += scale * dz;
+                f.f_bl += scale * dx;
             }
         }
         if let Some((me, phase)) = self.imbalance {
@@ -727,9 +755,10 @@ mod tests {
 
     #[test]
     fn dead_zone_cancels_the_bearing_spring_inside_the_clearance() {
+        // Without a static deflection: the plain dead zone.
         let k = 2e7;
         let a = PlantAddons {
-            clearance: Some((1e-4, k)),
+            clearance: Some((1e-4, 0.1, k, 0.0)),
             ..Default::default()
         };
         let mut y = state();
@@ -740,6 +769,51 @@ mod tests {
         y[idx::Z_MR] = 5e-4; // well outside: k·(|δ| − c)
         let f = a.forces(&y, 0.0);
         assert!((k * 5e-4 + f.f_bv - k * 4e-4).abs() < 1e-3 * k * 4e-4);
+    }
+
+    #[test]
+    fn clearance_keeps_the_static_load_and_stiffens_about_it() {
+        // δ_0 = 1.6e-4 m (Table 2: (m_s + m_ms) g / k_bear), c = δ_0 / 2.
+        let (k, d0, c) = (2.08e7, 1.6e-4, 0.8e-4);
+        let a = PlantAddons {
+            clearance: Some((c, 0.1, k, d0)),
+            ..Default::default()
+        };
+        let total = |dz: f64, dx: f64| {
+            let mut y = state();
+            y[idx::Z_MR] = dz;
+            y[idx::X_MR] = dx;
+            let f = a.forces(&y, 0.0);
+            (k * dz + f.f_bv, k * dx + f.f_bl)
+        };
+        // The static load is carried at the nominal deflection: no extra force there.
+        let (fz, fx) = total(d0, 0.0);
+        assert!(
+            (fz - k * d0).abs() < 1e-9 * k * d0 && fx.abs() < 1e-9,
+            "{fz} {fx}"
+        );
+        // Radial tangent stiffness k·δ_0/(δ_0 − c) = 2k (the smoothing of ±0.1c changes the
+        // slope at 1.25c of penetration by less than 0.2 %); tangential (secant) stiffness k.
+        let h = 1e-7;
+        let kz = (total(d0 + h, 0.0).0 - total(d0 - h, 0.0).0) / (2.0 * h);
+        assert!((kz / (2.0 * k) - 1.0).abs() < 5e-3, "{}", kz / k);
+        let kx = (total(d0, h).1 - total(d0, -h).1) / (2.0 * h);
+        assert!((kx / k - 1.0).abs() < 1e-3, "{}", kx / k);
+        // Inside the clearance the bearing carries nothing.
+        let (fz, _) = total(0.5 * c, 0.0);
+        assert!(fz.abs() < 0.01 * k * c, "{fz}");
+        // A clearance beyond the static deflection is capped at 0.95 δ_0 (20× stiffer).
+        let b = PlantAddons {
+            clearance: Some((1e-3, 0.1, k, d0)),
+            ..Default::default()
+        };
+        let mut y = state();
+        y[idx::Z_MR] = d0 + h;
+        let up = k * (d0 + h) + b.forces(&y, 0.0).f_bv;
+        y[idx::Z_MR] = d0 - h;
+        let dn = k * (d0 - h) + b.forces(&y, 0.0).f_bv;
+        let kz = (up - dn) / (2.0 * h);
+        assert!(kz > 15.0 * k && kz < 21.0 * k, "{}", kz / k);
     }
 
     #[test]
