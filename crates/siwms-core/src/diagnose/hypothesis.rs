@@ -42,8 +42,15 @@ pub struct HypOptions {
     pub alpha: f64,
     /// Smallest ΔBIC for acceptance.
     pub min_delta_bic: f64,
-    /// Smallest held-out shrink on the affected channels for acceptance.
+    /// Smallest held-out shrink for acceptance, on the effect's own (signature) channels or
+    /// on all channels, with a majority of the leave-one-run-out folds improved on the same
+    /// channels.
     pub min_heldout_shrink: f64,
+    /// Largest held-out loss tolerated on the other set of channels (own or all): with a
+    /// second effect still missing, the first one alone can leave the other channels
+    /// unchanged within the noise of the folds (−0.1 % on a strut-friction + enveloping pair)
+    /// or improve them more than its own.
+    pub heldout_tol: f64,
     /// Bootstrap draws.
     pub bootstrap: usize,
     /// Trust-region iterations of each joint fit.
@@ -69,6 +76,7 @@ impl Default for HypOptions {
             alpha: 0.05,
             min_delta_bic: 10.0,
             min_heldout_shrink: 0.15,
+            heldout_tol: 0.02,
             bootstrap: 399,
             fit_iters: 12,
             seed: 0xD1A6,
@@ -87,6 +95,23 @@ type RunResid = (Vec<f64>, Layout);
 
 /// A tested hypothesis: its report entry, fitted model, per-run residuals and energy.
 type Tested = (EffectEntry, Model, Vec<RunResid>, f64);
+
+/// The held-out part of the acceptance, in the Huber loss of the folds: a shrink of at least
+/// `min_heldout_shrink` on the effect's own channels or on all channels, with a majority of
+/// the folds improved on those channels, and no loss beyond `heldout_tol` on either set.
+/// (Asking for both at once lost pairs: a damper asymmetry that removed 41 % of its own
+/// channels' held-out residual improved all channels on only 2 of 5 folds while the strut
+/// friction was still missing; the friction added second removed 25 % of all channels' and
+/// 9 % of its own. In squared error, one fold whose replayed wheel ran into lock outweighed
+/// five folds improved by a 4 ms brake lag.)
+fn heldout_ok(e: &EffectEntry, h: &HypOptions, n_runs: usize) -> bool {
+    let own = e.evidence["heldout_shrink_robust"];
+    let all = e.evidence["heldout_shrink_all_channels_robust"];
+    let majority = |k: &str| 2 * e.evidence[k] as usize >= n_runs;
+    let claim_own = own >= h.min_heldout_shrink && majority("folds_improved_own_robust");
+    let claim_all = all >= h.min_heldout_shrink && majority("folds_improved_robust");
+    (claim_own || claim_all) && own > -h.heldout_tol && all > -h.heldout_tol
+}
 
 /// Whether `o` is None or satisfies `f` (Option::is_none_or needs Rust 1.82; MSRV 1.80).
 fn none_or<T>(o: Option<&T>, f: impl FnOnce(&T) -> bool) -> bool {
@@ -187,6 +212,33 @@ fn sse_channels(r: &[(Vec<f64>, Layout)], chs: &[usize]) -> f64 {
         for (c, n) in lay {
             if chs.contains(c) {
                 e += super::signal::energy(&v[i..i + n]);
+            }
+            i += n;
+        }
+    }
+    e
+}
+
+/// Huber loss Σ ρ(v) (knee [`HUBER_C`](super::HUBER_C), in units of the channel's nominal
+/// residual RMS) of a residual set restricted to channels `chs`: squared inside the knee,
+/// linear beyond it, so that one replayed window whose wheel runs into lock weighs as a few
+/// samples, not as the whole case.
+fn huber_channels(r: &[(Vec<f64>, Layout)], chs: &[usize]) -> f64 {
+    let c = super::HUBER_C;
+    let rho = |v: f64| {
+        let a = v.abs();
+        if a <= c {
+            v * v
+        } else {
+            2.0 * c * a - c * c
+        }
+    };
+    let mut e = 0.0;
+    for (v, lay) in r {
+        let mut i = 0;
+        for (ch, n) in lay {
+            if chs.contains(ch) {
+                e += v[i..i + n].iter().map(|x| rho(*x)).sum::<f64>();
             }
             i += n;
         }
@@ -841,7 +893,13 @@ pub(crate) fn test_effects(
                     .collect();
             let (mut ho_before, mut ho_after) = (0.0, 0.0);
             let (mut ho_before_all, mut ho_after_all) = (0.0, 0.0);
+            // The same in the Huber loss, for the acceptance: [own before, own after, all
+            // before, all after].
+            let mut robust = [0.0f64; 4];
+            let mut folds_robust = [0usize; 2];
+            let all_ch: Vec<usize> = (0..7).collect();
             let mut folds_improved = 0usize;
+            let mut folds_improved_own = 0usize;
             let mut extrap = f64::NAN;
             let extrap_run = case
                 .runs
@@ -911,6 +969,22 @@ pub(crate) fn test_effects(
                 if a_all < b_all {
                     folds_improved += 1;
                 }
+                if a_aff < b_aff {
+                    folds_improved_own += 1;
+                }
+                let one_b = std::slice::from_ref(before);
+                let one_a = std::slice::from_ref(&after);
+                let rb = [
+                    huber_channels(one_b, &affected),
+                    huber_channels(one_a, &affected),
+                    huber_channels(one_b, &all_ch),
+                    huber_channels(one_a, &all_ch),
+                ];
+                for q in 0..4 {
+                    robust[q] += rb[q];
+                }
+                folds_robust[0] += usize::from(rb[1] < rb[0]);
+                folds_robust[1] += usize::from(rb[3] < rb[2]);
                 if Some(k) == extrap_run {
                     extrap = 1.0 - a_all / b_all.max(1e-300);
                 }
@@ -990,6 +1064,17 @@ pub(crate) fn test_effects(
             evidence.insert("heldout_shrink_all_channels".into(), heldout_all);
             evidence.insert("extrapolation_shrink".into(), extrap);
             evidence.insert("folds_improved".into(), folds_improved as f64);
+            evidence.insert("folds_improved_own".into(), folds_improved_own as f64);
+            evidence.insert(
+                "heldout_shrink_robust".into(),
+                1.0 - robust[1] / robust[0].max(1e-300),
+            );
+            evidence.insert(
+                "heldout_shrink_all_channels_robust".into(),
+                1.0 - robust[3] / robust[2].max(1e-300),
+            );
+            evidence.insert("folds_improved_own_robust".into(), folds_robust[0] as f64);
+            evidence.insert("folds_improved_robust".into(), folds_robust[1] as f64);
             evidence.insert("folds".into(), n_runs as f64);
             evidence.insert("n_eff".into(), n_eff);
             let entry = EffectEntry {
@@ -1034,14 +1119,12 @@ pub(crate) fn test_effects(
                 let e = &tested[*i].0;
                 holm_ok[*i]
                     && e.evidence["delta_bic"] >= h.min_delta_bic
-                    && e.heldout_shrink >= h.min_heldout_shrink
-                    && e.evidence["heldout_shrink_all_channels"] > 0.0
-                    && 2 * e.evidence["folds_improved"] as usize >= n_runs
+                    && heldout_ok(e, h, n_runs)
             })
             .collect();
         pass.sort_by(|a, b| {
-            tested[*b].0.evidence["heldout_shrink_all_channels"]
-                .total_cmp(&tested[*a].0.evidence["heldout_shrink_all_channels"])
+            tested[*b].0.evidence["heldout_shrink_all_channels_robust"]
+                .total_cmp(&tested[*a].0.evidence["heldout_shrink_all_channels_robust"])
         });
         let best = if forced.is_some() {
             (!tested.is_empty()).then_some(0)
@@ -1051,11 +1134,11 @@ pub(crate) fn test_effects(
         // Confusable alternatives: another tested effect within 30 % of the best's held-out
         // improvement.
         if let Some(b) = best {
-            let hb = tested[b].0.evidence["heldout_shrink_all_channels"];
+            let hb = tested[b].0.evidence["heldout_shrink_all_channels_robust"];
             let id_b = EffectId::parse(&tested[b].0.id).expect("id");
             let mut alts = Vec::new();
             for (i, t) in tested.iter().enumerate() {
-                if i != b && t.0.evidence["heldout_shrink_all_channels"] > 0.7 * hb {
+                if i != b && t.0.evidence["heldout_shrink_all_channels_robust"] > 0.7 * hb {
                     alts.push(t.0.id.clone());
                 }
             }
@@ -1124,6 +1207,53 @@ mod tests {
         assert!((a[0] - 0.8).abs() < 0.03, "{a:?}");
         assert!(a[1..].iter().all(|c| c.abs() < 0.05), "{a:?}");
         assert!((s - 1.0).abs() < 0.03, "{s}");
+    }
+
+    #[test]
+    fn huber_loss_is_squared_inside_the_knee_and_linear_beyond() {
+        let c = super::super::HUBER_C;
+        // Channel 0: [1, −2] (inside: 1 + 4); channel 1: [10] (beyond: 2·3·10 − 9 = 51).
+        let r = vec![(vec![1.0, -2.0, 10.0], vec![(0, 2), (1, 1)])];
+        assert_eq!(huber_channels(&r, &[0]), 5.0);
+        assert_eq!(huber_channels(&r, &[1]), 2.0 * c * 10.0 - c * c);
+        assert_eq!(huber_channels(&r, &[0, 1]), 5.0 + 51.0);
+        // Inside the knee it is the squared error.
+        assert_eq!(huber_channels(&r, &[0]), sse_channels(&r, &[0]));
+    }
+
+    #[test]
+    fn heldout_acceptance_takes_own_or_all_channels_with_their_fold_majority() {
+        let h = HypOptions::default();
+        let entry = |own: f64, all: f64, f_own: f64, f_all: f64| {
+            let mut evidence = BTreeMap::new();
+            evidence.insert("heldout_shrink_robust".to_string(), own);
+            evidence.insert("heldout_shrink_all_channels_robust".to_string(), all);
+            evidence.insert("folds_improved_own_robust".to_string(), f_own);
+            evidence.insert("folds_improved_robust".to_string(), f_all);
+            EffectEntry {
+                id: "damper_asymmetry".into(),
+                params: BTreeMap::new(),
+                // The squared-error shrink is reported, not used for the decision.
+                heldout_shrink: -1.0,
+                evidence,
+                accepted: None,
+                step: Some(0),
+                confounded_with: vec![],
+                discriminate: None,
+            }
+        };
+        // Own channels: 41 % and 3 of 5 folds, all channels a little better on 2 of 5.
+        assert!(heldout_ok(&entry(0.41, 0.10, 3.0, 2.0), &h, 5));
+        // The same without a majority of own folds.
+        assert!(!heldout_ok(&entry(0.41, 0.10, 2.0, 2.0), &h, 5));
+        // All channels 25 %, own 9 %: the claim is on all channels, with their folds.
+        assert!(heldout_ok(&entry(0.09, 0.25, 1.0, 5.0), &h, 6));
+        assert!(!heldout_ok(&entry(0.09, 0.25, 5.0, 2.0), &h, 6));
+        // Own channels improved while the others lose more than the tolerance.
+        assert!(!heldout_ok(&entry(0.70, -0.03, 6.0, 5.0), &h, 6));
+        assert!(heldout_ok(&entry(0.70, -0.01, 6.0, 5.0), &h, 6));
+        // Neither reaches the threshold.
+        assert!(!heldout_ok(&entry(0.14, 0.14, 6.0, 6.0), &h, 6));
     }
 
     #[test]

@@ -1739,7 +1739,7 @@ pub fn markdown(r: &Report) -> String {
     } else {
         let _ = writeln!(
             s,
-            "| step | effect | accepted | parameters | held-out shrink (affected ch.) | held-out shrink (all) | ΔBIC | p (Holm) | folds improved |\n|---|---|---|---|---|---|---|---|---|"
+            "| step | effect | accepted | parameters | held-out shrink (affected ch.) | held-out shrink (all) | ΔBIC | p (Holm) | folds improved (affected / all) |\n|---|---|---|---|---|---|---|---|---|"
         );
         for c in &r.candidates {
             let params: Vec<String> = c
@@ -1750,7 +1750,7 @@ pub fn markdown(r: &Report) -> String {
             let ev = |k: &str| c.evidence.get(k).copied().unwrap_or(f64::NAN);
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {:.3} | {:.3} | {:.1} | {:.4} | {:.0}/{:.0} |",
+                "| {} | {} | {} | {} | {:.3} | {:.3} | {:.1} | {:.4} | {:.0} / {:.0} of {:.0} |",
                 c.step.unwrap_or(0),
                 c.id,
                 if c.accepted == Some(true) {
@@ -1763,6 +1763,7 @@ pub fn markdown(r: &Report) -> String {
                 ev("heldout_shrink_all_channels"),
                 ev("delta_bic"),
                 ev("p_holm"),
+                ev("folds_improved_own"),
                 ev("folds_improved"),
                 ev("folds"),
             );
