@@ -113,6 +113,15 @@ fn heldout_ok(e: &EffectEntry, h: &HypOptions, n_runs: usize) -> bool {
     (claim_own || claim_all) && own > -h.heldout_tol && all > -h.heldout_tol
 }
 
+/// Whether the fitted effect is larger than what the sampling of the data can tell from
+/// nothing. A brake lag (dead time + τ) shorter than one sample of `T_brake_cmd` is within the
+/// ambiguity of the command's reconstruction between samples (held or interpolated: half a
+/// sample either way, the replay floor's own shift): a null case of seed 2030 fitted
+/// 0.35 + 0.35 ms at 1 kHz and removed 17 % of the held-out residual of ω, ax and v.
+fn resolvable(e: &EffectEntry) -> bool {
+    none_or(e.evidence.get("delay_over_sample"), |r| *r >= 1.0)
+}
+
 /// Whether `o` is None or satisfies `f` (Option::is_none_or needs Rust 1.82; MSRV 1.80).
 fn none_or<T>(o: Option<&T>, f: impl FnOnce(&T) -> bool) -> bool {
     match o {
@@ -618,6 +627,12 @@ pub(crate) fn test_effects(
     let h = &opts.effects;
     let fitter = Fitter::new(case, opts, analysed, floors);
     let n_runs = case.runs.len();
+    // The sample interval of the data (median over the runs' median intervals), s.
+    let dt_sample = {
+        let mut d: Vec<f64> = case.runs.iter().map(|r| super::median_dt(r.t())).collect();
+        d.sort_by(f64::total_cmp);
+        d.get(d.len() / 2).copied().unwrap_or(1e-3)
+    };
     let mut model = Model {
         factors: factors.to_vec(),
         effects: vec![],
@@ -1077,6 +1092,10 @@ pub(crate) fn test_effects(
             evidence.insert("folds_improved_robust".into(), folds_robust[1] as f64);
             evidence.insert("folds".into(), n_runs as f64);
             evidence.insert("n_eff".into(), n_eff);
+            if s.id == EffectId::BrakeLag {
+                let delay = ev.values.iter().sum::<f64>();
+                evidence.insert("delay_over_sample".into(), delay / dt_sample);
+            }
             let entry = EffectEntry {
                 id: s.id.id().into(),
                 params,
@@ -1120,6 +1139,7 @@ pub(crate) fn test_effects(
                 holm_ok[*i]
                     && e.evidence["delta_bic"] >= h.min_delta_bic
                     && heldout_ok(e, h, n_runs)
+                    && resolvable(e)
             })
             .collect();
         pass.sort_by(|a, b| {
@@ -1254,6 +1274,26 @@ mod tests {
         assert!(heldout_ok(&entry(0.70, -0.01, 6.0, 5.0), &h, 6));
         // Neither reaches the threshold.
         assert!(!heldout_ok(&entry(0.14, 0.14, 6.0, 6.0), &h, 6));
+    }
+
+    #[test]
+    fn a_brake_lag_shorter_than_a_sample_is_not_resolvable() {
+        let entry = |r: Option<f64>| EffectEntry {
+            id: "brake_lag".into(),
+            params: BTreeMap::new(),
+            heldout_shrink: 0.2,
+            evidence: r
+                .map(|r| BTreeMap::from([("delay_over_sample".to_string(), r)]))
+                .unwrap_or_default(),
+            accepted: None,
+            step: Some(0),
+            confounded_with: vec![],
+            discriminate: None,
+        };
+        assert!(!resolvable(&entry(Some(0.7))));
+        assert!(resolvable(&entry(Some(1.4))));
+        // Effects without a delay are not concerned.
+        assert!(resolvable(&entry(None)));
     }
 
     #[test]

@@ -580,7 +580,7 @@ pub struct Diagnosis {
     pub markdown: String,
 }
 
-fn median_dt(t: &[f64]) -> f64 {
+pub(crate) fn median_dt(t: &[f64]) -> f64 {
     let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     d.sort_by(f64::total_cmp);
     d.get(d.len() / 2).copied().unwrap_or(1e-3)
