@@ -456,9 +456,8 @@ pub struct PlantAddons {
     pub coulomb_n: Option<f64>,
     /// Damper (compression, rebound) coefficients replacing c_sus, N·s/m.
     pub asym: Option<(f64, f64)>,
-    /// Bearing clearance c (m), contact softness (-), k_bear (N/m) and the static bearing
-    /// deflection W_b/k_bear (m).
-    pub clearance: Option<(f64, f64, f64, f64)>,
+    /// Bearing contact with clearance.
+    pub clearance: Option<BearingContact>,
     /// Imbalance m·e (kg·m) and phase (rad).
     pub imbalance: Option<(f64, f64)>,
     /// UEMF negative stiffness per N·m of motor torque, N/m/(N·m), with the static bearing sag
@@ -475,6 +474,72 @@ pub const V_SMOOTH: f64 = 0.005;
 /// Largest clearance of the library form, as a fraction of the static bearing deflection: the
 /// contact stiffness k_bear·δ_0/(δ_0 − c) that keeps the static load is then 20 k_bear.
 pub const CLEARANCE_MAX_OF_SAG: f64 = 0.95;
+
+/// The library's bearing contact with clearance, resolved once per run (the replay's
+/// right-hand side only evaluates [`BearingContact::extra`]).
+///
+/// Radial contact with clearance c: a spring k_c on the penetration max(|δ| − c, 0) along the
+/// rotor-minus-stator displacement δ, its corner smoothed (softplus) over ± w = softness ·
+/// min(c, δ_0 − c), k_c chosen so that the static bearing load W_b = k_bear·δ_0 is carried at
+/// the nominal static deflection δ_0 (k_bear is the secant stiffness measured at that load):
+/// k_c = k_bear·δ_0/pen(δ_0). A small softness is a sharp-edged contact (piecewise linear);
+/// about 1 the contact stiffens progressively through the operating point, as a
+/// rolling-element contact does. Without a static deflection (δ_0 = 0) it is the plain dead
+/// zone, k_c = k_bear, w = softness·c.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BearingContact {
+    /// Clearance, capped at [`CLEARANCE_MAX_OF_SAG`]·δ_0, m.
+    pub c: f64,
+    /// Half-width of the corner smoothing, m.
+    pub w: f64,
+    /// Contact stiffness k_c, N/m.
+    pub k_c: f64,
+    /// Nominal bearing stiffness k_bear, N/m.
+    pub k: f64,
+}
+
+impl BearingContact {
+    /// Resolves clearance `c` (m) and `softness` (-) for the bearing stiffness `k` (N/m) and
+    /// the static bearing deflection `sag` = W_b/k_bear (m; 0 for none).
+    pub fn new(c: f64, softness: f64, k: f64, sag: f64) -> Self {
+        let sag = sag.abs();
+        let (c, gap) = if sag > 0.0 {
+            let c = c.min(CLEARANCE_MAX_OF_SAG * sag);
+            (c, c.min(sag - c))
+        } else {
+            (c, c)
+        };
+        let mut out = Self {
+            c,
+            w: (softness * gap).max(1e-12),
+            k_c: k,
+            k,
+        };
+        if sag > 0.0 {
+            out.k_c = k * sag / out.pen(sag);
+        }
+        out
+    }
+
+    /// Smoothed penetration at radial displacement `r` (m), ≥ 0.
+    #[inline]
+    fn pen(&self, r: f64) -> f64 {
+        let e = r - self.c;
+        0.5 * (e + (e * e + self.w * self.w).sqrt())
+    }
+
+    /// Bearing force of the contact minus the nominal k_bear·δ, (F_z, F_x) in N, at the
+    /// rotor-minus-stator displacement (dz, dx), m.
+    #[inline]
+    pub fn extra(&self, dz: f64, dx: f64) -> (f64, f64) {
+        let r = (dz * dz + dx * dx).sqrt();
+        if r <= 1e-15 {
+            return (0.0, 0.0);
+        }
+        let scale = self.k_c * self.pen(r) / r - self.k;
+        (scale * dz, scale * dx)
+    }
+}
 
 impl PlantAddons {
     /// Whether any plant-stage effect is present.
@@ -501,11 +566,11 @@ impl PlantAddons {
                     a.asym = Some((c_comp, r * c_comp));
                 }
                 BearingClearance => {
-                    a.clearance = Some((
+                    a.clearance = Some(BearingContact::new(
                         e.get("clearance_m", run),
                         e.get("softness", run),
                         k_bear,
-                        sag.abs(),
+                        sag,
                     ))
                 }
                 StaticEccentricity => {
@@ -537,33 +602,10 @@ impl PlantAddons {
         }
         let dz = y[idx::Z_MR] - y[idx::Z_MS];
         let dx = y[idx::X_MR] - y[idx::X_MS];
-        if let Some((c, soft, k, sag)) = self.clearance {
-            // Radial contact with clearance c: a spring k_c on the penetration max(|δ| − c, 0)
-            // along δ, its corner smoothed (softplus) over ± soft·min(c, δ_0 − c), k_c chosen
-            // so that the static bearing load W_b = k·δ_0 is carried at the nominal static
-            // deflection δ_0 (k_bear is the secant stiffness measured at that load):
-            // k_c = k·δ_0/pen(δ_0). Extra force = that minus k·δ. A small softness is a
-            // sharp-edged contact (piecewise linear); about 1 the contact stiffens
-            // progressively through the operating point, as a rolling-element contact does.
-            // Without a static deflection (no sag given) it is the plain dead zone, k_c = k.
-            let c = if sag > 0.0 {
-                c.min(CLEARANCE_MAX_OF_SAG * sag)
-            } else {
-                c
-            };
-            let gap = if sag > 0.0 { c.min(sag - c) } else { c };
-            let w = (soft * gap).max(1e-12);
-            let pen = |r: f64| {
-                let e = r - c;
-                0.5 * (e + (e * e + w * w).sqrt()) // softplus-like, ≥ 0
-            };
-            let k_c = if sag > 0.0 { k * sag / pen(sag) } else { k };
-            let r = (dz * dz + dx * dx).sqrt();
-            if r > 1e-15 {
-                let scale = k_c * pen(r) / r - k;
-                f.f_bv += scale * dz;
-                f.f_bl += scale * dx;
-            }
+        if let Some(b) = &self.clearance {
+            let (fz, fx) = b.extra(dz, dx);
+            f.f_bv += fz;
+            f.f_bl += fx;
         }
         if let Some((me, phase)) = self.imbalance {
             let w = y[idx::TH_MR + idx::VEL];
@@ -758,7 +800,7 @@ mod tests {
         // Without a static deflection: the plain dead zone.
         let k = 2e7;
         let a = PlantAddons {
-            clearance: Some((1e-4, 0.1, k, 0.0)),
+            clearance: Some(BearingContact::new(1e-4, 0.1, k, 0.0)),
             ..Default::default()
         };
         let mut y = state();
@@ -776,7 +818,7 @@ mod tests {
         // δ_0 = 1.6e-4 m (Table 2: (m_s + m_ms) g / k_bear), c = δ_0 / 2.
         let (k, d0, c) = (2.08e7, 1.6e-4, 0.8e-4);
         let a = PlantAddons {
-            clearance: Some((c, 0.1, k, d0)),
+            clearance: Some(BearingContact::new(c, 0.1, k, d0)),
             ..Default::default()
         };
         let total = |dz: f64, dx: f64| {
@@ -804,7 +846,7 @@ mod tests {
         assert!(fz.abs() < 0.01 * k * c, "{fz}");
         // A clearance beyond the static deflection is capped at 0.95 δ_0 (20× stiffer).
         let b = PlantAddons {
-            clearance: Some((1e-3, 0.1, k, d0)),
+            clearance: Some(BearingContact::new(1e-3, 0.1, k, d0)),
             ..Default::default()
         };
         let mut y = state();
