@@ -213,14 +213,14 @@ fn sse(r: &[(Vec<f64>, Layout)]) -> f64 {
     r.iter().map(|(v, _)| super::signal::energy(v)).sum()
 }
 
-/// Energy of a residual set restricted to channels `chs`.
-fn sse_channels(r: &[(Vec<f64>, Layout)], chs: &[usize]) -> f64 {
+/// Σ f(v) over the samples of the channels `chs` of a residual set.
+fn channel_sum(r: &[(Vec<f64>, Layout)], chs: &[usize], f: impl Fn(f64) -> f64) -> f64 {
     let mut e = 0.0;
     for (v, lay) in r {
         let mut i = 0;
         for (c, n) in lay {
             if chs.contains(c) {
-                e += super::signal::energy(&v[i..i + n]);
+                e += v[i..i + n].iter().map(|x| f(*x)).sum::<f64>();
             }
             i += n;
         }
@@ -228,31 +228,17 @@ fn sse_channels(r: &[(Vec<f64>, Layout)], chs: &[usize]) -> f64 {
     e
 }
 
+/// Energy of a residual set restricted to channels `chs`.
+fn sse_channels(r: &[(Vec<f64>, Layout)], chs: &[usize]) -> f64 {
+    channel_sum(r, chs, |x| x * x)
+}
+
 /// Huber loss Σ ρ(v) (knee [`HUBER_C`](super::HUBER_C), in units of the channel's nominal
 /// residual RMS) of a residual set restricted to channels `chs`: squared inside the knee,
 /// linear beyond it, so that one replayed window whose wheel runs into lock weighs as a few
 /// samples, not as the whole case.
 fn huber_channels(r: &[(Vec<f64>, Layout)], chs: &[usize]) -> f64 {
-    let c = super::HUBER_C;
-    let rho = |v: f64| {
-        let a = v.abs();
-        if a <= c {
-            v * v
-        } else {
-            2.0 * c * a - c * c
-        }
-    };
-    let mut e = 0.0;
-    for (v, lay) in r {
-        let mut i = 0;
-        for (ch, n) in lay {
-            if chs.contains(ch) {
-                e += v[i..i + n].iter().map(|x| rho(*x)).sum::<f64>();
-            }
-            i += n;
-        }
-    }
-    e
+    channel_sum(r, chs, |x| super::huber_rho(x, super::HUBER_C))
 }
 
 /// Σ (a − b)² and Σ (a − b)·b over the channels `chs` of two residual sets of the same layout.
@@ -912,7 +898,6 @@ pub(crate) fn test_effects(
             // before, all after].
             let mut robust = [0.0f64; 4];
             let mut folds_robust = [0usize; 2];
-            let all_ch: Vec<usize> = (0..7).collect();
             let mut folds_improved = 0usize;
             let mut folds_improved_own = 0usize;
             let mut extrap = f64::NAN;
@@ -992,8 +977,8 @@ pub(crate) fn test_effects(
                 let rb = [
                     huber_channels(one_b, &affected),
                     huber_channels(one_a, &affected),
-                    huber_channels(one_b, &all_ch),
-                    huber_channels(one_a, &all_ch),
+                    huber_channels(one_b, &ALL_CHANNELS),
+                    huber_channels(one_a, &ALL_CHANNELS),
                 ];
                 for q in 0..4 {
                     robust[q] += rb[q];
@@ -1093,7 +1078,7 @@ pub(crate) fn test_effects(
             evidence.insert("folds".into(), n_runs as f64);
             evidence.insert("n_eff".into(), n_eff);
             if s.id == EffectId::BrakeLag {
-                let delay = ev.values.iter().sum::<f64>();
+                let delay = ev.get("dead_time_s", 0) + ev.get("tau_s", 0);
                 evidence.insert("delay_over_sample".into(), delay / dt_sample);
             }
             let entry = EffectEntry {

@@ -1026,11 +1026,20 @@ pub const HUBER_C: f64 = 3.0;
 /// window where the replayed wheel locks (a residual of tens of σ over 0.2 s) pulls like its
 /// absolute value, not its square, and cannot hide the parameters' own signal.
 pub fn huber(r: f64, c: f64) -> f64 {
-    let a = r.abs();
-    if a <= c {
+    if r.abs() <= c {
         r
     } else {
-        r.signum() * (2.0 * c * a - c * c).sqrt()
+        r.signum() * huber_rho(r, c).sqrt()
+    }
+}
+
+/// The Huber loss itself, ρ(r) = ψ(r)²: r² for |r| ≤ c, 2c|r| − c² beyond.
+pub fn huber_rho(r: f64, c: f64) -> f64 {
+    let a = r.abs();
+    if a <= c {
+        r * r
+    } else {
+        2.0 * c * a - c * c
     }
 }
 
