@@ -59,9 +59,10 @@
 //!   `T_brake_cmd`) and its motor torque T_IWM, and at every window start (t = 0 for the
 //!   cruise before the onset, then every [`STRENGTH_WINDOW_S`] = 0.2 s from the onset to the end)
 //!   its full plant state y (28 states). Per window, the effect-free plant (raw road, no truth
-//!   effect, no UEMF, the SRM replaced by its logged torque; same fine step, RK4) continues from
-//!   its own state (see below) with v and ω of that y and is driven by [`Phase::Prescribed`] { t_cal = command, t_rotor = T_IWM } (cruise:
-//!   the drive torque), both linear between the logged fine steps. Effect states that are not
+//!   effect, no UEMF, the SRM replaced by its logged torque; same fine step, RK4) continues
+//!   from its own state (see below) with v and ω of that y and is driven by
+//!   [`Phase::Prescribed`] { t_cal = command, t_rotor = T_IWM } (cruise: the drive torque),
+//!   both linear between the logged fine steps. Effect states that are not
 //!   plant states (LuGre bristles, lag line, tone ring, accelerometer low-pass) are absent in
 //!   the twin. The declared sensor bandwidths run in both: the with-effect run carries an
 //!   effect-free copy of the bandwidth filters (fed with its plant outputs before any
@@ -975,10 +976,10 @@ fn windowed_sums(
     // onset there is no feedback loop, so the twin of the cruise is the whole-run twin. Started
     // from the with-effect state at t = 0 instead, the effect-free plant began with the effect's
     // forces missing from a deflected state (a Hertzian bearing, strut friction holding the
-    // strut, a progressive spring) and rang: on a bearing clearance that ringing was 20× the
+    // strut, a progressive spring) and rang: on a bearing clearance that ringing was 8–14× the
     // effect itself in az_axle, and the case was called strong.
     let (t_pre, y_ic) = pre_roll;
-    let mut y_twin: Option<[f64; N]> = if t_pre > 0.0 {
+    let mut y_twin: [f64; N] = if t_pre > 0.0 {
         let mut sys = TwinSys {
             plant: twin,
             inputs: &log.inputs,
@@ -993,9 +994,9 @@ fn windowed_sums(
             out: Vec::new(),
         };
         let no_event = None::<&mut Event<fn(f64, &[f64; N]) -> f64>>;
-        Some(integrate::integrate(&method, &mut sys, -t_pre, y_ic, 0.0, no_event, quiet)?.y)
+        integrate::integrate(&method, &mut sys, -t_pre, y_ic, 0.0, no_event, quiet)?.y
     } else {
-        None
+        *y_ic
     };
     let mut bw_twin = None;
     for (m, w) in log.windows.iter().enumerate() {
@@ -1029,37 +1030,27 @@ fn windowed_sums(
         // distance and the kinematic slip. Restarting it from the with-effect state instead
         // would start an effect-free rotor off its own equilibrium (e.g. on a Hertzian
         // bearing) and measure the ringing.
-        let y0 = match &y_twin {
-            None => w.y,
-            Some(prev) => {
-                let mut y = *prev;
-                let dv = w.y[idx::X_S + idx::VEL] - y[idx::X_S + idx::VEL];
-                for i in idx::X_T..=idx::X_S {
-                    y[i + idx::VEL] += dv;
-                }
-                let dw = w.y[idx::TH_MR + idx::VEL] - y[idx::TH_MR + idx::VEL];
-                y[idx::TH_T + idx::VEL] += dw;
-                y[idx::TH_MR + idx::VEL] += dw;
-                let dx = w.y[idx::X_S] - y[idx::X_S];
-                for i in idx::X_T..=idx::X_S {
-                    y[i] += dx;
-                }
-                y[idx::LAMBDA_D] = w.y[idx::LAMBDA_D];
-                y
-            }
-        };
+        let mut y0 = y_twin;
+        let dv = w.y[idx::X_S + idx::VEL] - y0[idx::X_S + idx::VEL];
+        for i in idx::X_T..=idx::X_S {
+            y0[i + idx::VEL] += dv;
+        }
+        let dw = w.y[idx::TH_MR + idx::VEL] - y0[idx::TH_MR + idx::VEL];
+        y0[idx::TH_T + idx::VEL] += dw;
+        y0[idx::TH_MR + idx::VEL] += dw;
+        let dx = w.y[idx::X_S] - y0[idx::X_S];
+        for i in idx::X_T..=idx::X_S {
+            y0[i] += dx;
+        }
+        y0[idx::LAMBDA_D] = w.y[idx::LAMBDA_D];
         let no_event = None::<&mut Event<fn(f64, &[f64; N]) -> f64>>;
         if let Some(bw) = &bw_twin {
             sys.bw = *bw;
         }
         // The twin's own deflection at the window start (z_susp compares changes).
-        let z0_twin = if y_twin.is_some() {
-            y0[idx::Z_MS] - y0[idx::Z_S] + rec.z_offset
-        } else {
-            w.twin_out[5]
-        };
+        let z0_twin = y0[idx::Z_MS] - y0[idx::Z_S] + rec.z_offset;
         let end = integrate::integrate(&method, &mut sys, w.t0, &y0, t1, no_event, quiet)?;
-        y_twin = Some(end.y);
+        y_twin = end.y;
         bw_twin = Some(sys.bw);
         for (k, v) in &sys.out {
             let Some(r) = rec.rows.get(*k) else {
