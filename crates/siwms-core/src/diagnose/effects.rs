@@ -4,7 +4,7 @@
 //! informative prior, a documented signature (channels, bands, phases and wheel orders where it
 //! should show, and what it is confused with) and the experiment that tells it from its
 //! confusers. The forms here are deliberately the *simplest* defensible ones (first-order lag,
-//! smoothed Coulomb, linear dead zone, ...): the synthetic reality of [`super::truth`] uses other
+//! smoothed Coulomb, a linear contact with clearance, ...): the synthetic reality of [`super::truth`] uses other
 //! forms (second-order lag, LuGre, Hertzian contact, ...), so that a test never fits the very
 //! equations that generated its data.
 //!
