@@ -4,9 +4,9 @@
 //! informative prior, a documented signature (channels, bands, phases and wheel orders where it
 //! should show, and what it is confused with) and the experiment that tells it from its
 //! confusers. The forms here are deliberately the *simplest* defensible ones (first-order lag,
-//! smoothed Coulomb, a linear contact with clearance, ...): the synthetic reality of [`super::truth`] uses other
-//! forms (second-order lag, LuGre, Hertzian contact, ...), so that a test never fits the very
-//! equations that generated its data.
+//! smoothed Coulomb, a linear contact with clearance, ...): the synthetic reality of
+//! [`super::truth`] uses other forms (second-order lag, LuGre, Hertzian contact, ...), so that a
+//! test never fits the very equations that generated its data.
 //!
 //! An effect acts at one of four stages of the replay ([`Stage`]): on the measured input before
 //! the plant (`brake_lag`), on the road (`road_enveloping`), as extra forces in the plant
