@@ -875,122 +875,33 @@ pub(crate) fn test_effects(
             let new_cols = hyp.columns_of(hyp.ids.len() - 1);
             let k_new = new_cols.len() as f64;
             let delta_bic = n_eff * (e0 / e1.max(1e-300)).ln() - k_new * n_eff.ln();
-            // Held-out: one Gauss–Newton step without run k, then replay run k.
             let j = &res.jacobian;
             let mut row0 = vec![0usize; n_runs + 1];
             for (k, l) in layouts.iter().enumerate() {
                 row0[k + 1] = row0[k] + l.iter().map(|x| x.1).sum::<usize>();
             }
             let np = hyp.n_params();
-            let prior_h: Vec<f64> = specs
-                .iter()
-                .map(|s| 1.0 / (s.prior_sigma * s.prior_sigma))
-                .collect();
             let affected: Vec<usize> =
                 s.id.signature()
                     .channels
                     .iter()
                     .filter_map(|c| super::sensors::output_index(c))
                     .collect();
-            let (mut ho_before, mut ho_after) = (0.0, 0.0);
-            let (mut ho_before_all, mut ho_after_all) = (0.0, 0.0);
-            // The same in the Huber loss, for the acceptance: [own before, own after, all
-            // before, all after].
-            let mut robust = [0.0f64; 4];
-            let mut folds_robust = [0usize; 2];
-            let mut folds_improved = 0usize;
-            let mut folds_improved_own = 0usize;
-            let mut extrap = f64::NAN;
-            let extrap_run = case
-                .runs
-                .iter()
-                .enumerate()
-                .max_by(|a, b| a.1.v0_mps.total_cmp(&b.1.v0_mps))
-                .map(|x| x.0);
-            let jtj = j.transpose() * j;
-            let mut g_full = j.transpose() * DVector::from_column_slice(&res.residual);
-            for (q, sp) in specs.iter().enumerate() {
-                g_full[q] += (res.theta[q] - sp.center) / (sp.prior_sigma * sp.prior_sigma);
-            }
-            for k in 0..n_runs {
-                let mut hm = DMatrix::<f64>::zeros(np, np);
-                let mut g = DVector::<f64>::zeros(np);
-                let rk = &res.residual[row0[k]..row0[k + 1]];
-                let jk = j.rows(row0[k], row0[k + 1] - row0[k]);
-                // H_{−k} = JᵀJ − J_kᵀJ_k + prior and g_{−k} = Jᵀr + prior gradient − J_kᵀ r_k:
-                // a Newton step to the optimum of the fit without run k (exact for a
-                // linear model, and right even when the joint fit stopped short of its optimum).
-                let jktjk = jk.transpose() * jk;
-                hm += &jtj - jktjk;
-                for q in 0..np {
-                    hm[(q, q)] += prior_h[q];
-                }
-                g += &g_full;
-                g -= jk.transpose() * DVector::from_column_slice(rk);
-                // The held-out run's own nuisance parameters stay at their fit, and so do the
-                // nominal parameters: they are common to both models (the null's baseline is
-                // the nominal calibration on all runs too), and re-estimating them without a
-                // run that alone pins one of them (e.g. the only run on a surface for the
-                // friction scale) extrapolates that run badly for reasons unrelated to the
-                // effect.
-                let mut fixed = hyp.run_columns(k);
-                fixed.extend(0..hyp.n_nominal);
-                for &q in &fixed {
-                    for c in 0..np {
-                        hm[(q, c)] = 0.0;
-                        hm[(c, q)] = 0.0;
-                    }
-                    hm[(q, q)] = 1.0;
-                    g[q] = 0.0;
-                }
-                let Some(inv) = hm.try_inverse() else {
-                    continue;
-                };
-                let dtheta = -(inv * g);
-                let mut th: Vec<f64> = res.theta.clone();
-                for q in 0..np {
-                    let sp = &specs[q];
-                    th[q] = (th[q] + dtheta[q])
-                        .clamp(sp.center - 0.999 * sp.bound, sp.center + 0.999 * sp.bound);
-                }
-                let m_k = hyp.unpack(&opts.calibrate, &th);
-                let Ok(after) = fitter.run_resid(k, &m_k) else {
-                    continue;
-                };
-                let before = &r0[k];
-                let b_aff = sse_channels(std::slice::from_ref(before), &affected);
-                let a_aff = sse_channels(std::slice::from_ref(&after), &affected);
-                let b_all = super::signal::energy(&before.0);
-                let a_all = super::signal::energy(&after.0);
-                ho_before += b_aff;
-                ho_after += a_aff;
-                ho_before_all += b_all;
-                ho_after_all += a_all;
-                if a_all < b_all {
-                    folds_improved += 1;
-                }
-                if a_aff < b_aff {
-                    folds_improved_own += 1;
-                }
-                let one_b = std::slice::from_ref(before);
-                let one_a = std::slice::from_ref(&after);
-                let rb = [
-                    huber_channels(one_b, &affected),
-                    huber_channels(one_a, &affected),
-                    huber_channels(one_b, &ALL_CHANNELS),
-                    huber_channels(one_a, &ALL_CHANNELS),
-                ];
-                for q in 0..4 {
-                    robust[q] += rb[q];
-                }
-                folds_robust[0] += usize::from(rb[1] < rb[0]);
-                folds_robust[1] += usize::from(rb[3] < rb[2]);
-                if Some(k) == extrap_run {
-                    extrap = 1.0 - a_all / b_all.max(1e-300);
-                }
-            }
-            let heldout_shrink = 1.0 - ho_after / ho_before.max(1e-300);
-            let heldout_all = 1.0 - ho_after_all / ho_before_all.max(1e-300);
+            // Held-out: one Gauss–Newton step without run k, then replay run k.
+            let lo = loro(
+                &fitter,
+                case,
+                &hyp,
+                &opts.calibrate,
+                &res,
+                &specs,
+                &[],
+                &layouts,
+                &r0,
+                &affected,
+            );
+            let heldout_shrink = lo.shrink_own();
+            let heldout_all = lo.shrink_all();
             // Parametric bootstrap of the linearised LR statistic under AR(4) noise.
             let old_cols: Vec<usize> = (0..np).filter(|q| !new_cols.contains(q)).collect();
             let p_value = match Projector::new(j, &new_cols, &old_cols) {
@@ -1062,19 +973,16 @@ pub(crate) fn test_effects(
             evidence.insert("screen_score".into(), s.score);
             evidence.insert("train_shrink".into(), 1.0 - e1 / e0.max(1e-300));
             evidence.insert("heldout_shrink_all_channels".into(), heldout_all);
-            evidence.insert("extrapolation_shrink".into(), extrap);
-            evidence.insert("folds_improved".into(), folds_improved as f64);
-            evidence.insert("folds_improved_own".into(), folds_improved_own as f64);
+            evidence.insert("extrapolation_shrink".into(), lo.extrap);
+            evidence.insert("folds_improved".into(), lo.folds_improved as f64);
+            evidence.insert("folds_improved_own".into(), lo.folds_improved_own as f64);
+            evidence.insert("heldout_shrink_robust".into(), lo.robust_own());
+            evidence.insert("heldout_shrink_all_channels_robust".into(), lo.robust_all());
             evidence.insert(
-                "heldout_shrink_robust".into(),
-                1.0 - robust[1] / robust[0].max(1e-300),
+                "folds_improved_own_robust".into(),
+                lo.folds_robust[0] as f64,
             );
-            evidence.insert(
-                "heldout_shrink_all_channels_robust".into(),
-                1.0 - robust[3] / robust[2].max(1e-300),
-            );
-            evidence.insert("folds_improved_own_robust".into(), folds_robust[0] as f64);
-            evidence.insert("folds_improved_robust".into(), folds_robust[1] as f64);
+            evidence.insert("folds_improved_robust".into(), lo.folds_robust[1] as f64);
             evidence.insert("folds".into(), n_runs as f64);
             evidence.insert("n_eff".into(), n_eff);
             if s.id == EffectId::BrakeLag {
@@ -1177,6 +1085,177 @@ pub(crate) fn test_effects(
         }
     }
     Ok(out)
+}
+
+/// The leave-one-run-out held-out sums of a fit (one Newton step without each run, then a
+/// replay of that run), squared and Huber, on the `affected` channels and on all.
+#[derive(Debug, Clone, Copy, Default)]
+struct Loro {
+    /// Squared error of the folds on the affected channels: [before, after].
+    own: [f64; 2],
+    /// The same on all channels.
+    all: [f64; 2],
+    /// Huber loss: [own before, own after, all before, all after].
+    robust: [f64; 4],
+    /// Folds improved in the Huber loss: [own, all].
+    folds_robust: [usize; 2],
+    /// Folds improved in squared error on all channels.
+    folds_improved: usize,
+    /// Folds improved in squared error on the affected channels.
+    folds_improved_own: usize,
+    /// All-channel shrink of the fastest run (the extrapolation run).
+    extrap: f64,
+}
+
+impl Loro {
+    fn shrink_own(&self) -> f64 {
+        1.0 - self.own[1] / self.own[0].max(1e-300)
+    }
+    fn shrink_all(&self) -> f64 {
+        1.0 - self.all[1] / self.all[0].max(1e-300)
+    }
+    fn robust_own(&self) -> f64 {
+        1.0 - self.robust[1] / self.robust[0].max(1e-300)
+    }
+    fn robust_all(&self) -> f64 {
+        1.0 - self.robust[3] / self.robust[2].max(1e-300)
+    }
+}
+
+/// Leave-one-run-out test of the fit `res` (unknowns `specs`) of hypothesis `hyp` over the
+/// nominal parameters `nominal` against the current residuals `r0`. The nominal parameters
+/// stay at their fit in every fold, except the columns `free_nominal` (a nominal parameter
+/// under test as a challenger, re-estimated like an effect's).
+#[allow(clippy::too_many_arguments)]
+fn loro(
+    fitter: &Fitter<'_>,
+    case: &Case,
+    hyp: &Hyp,
+    nominal: &[CalParam],
+    res: &super::calibrate::CalResult,
+    specs: &[CalSpec],
+    free_nominal: &[usize],
+    layouts: &[Layout],
+    r0: &[RunResid],
+    affected: &[usize],
+) -> Loro {
+    let n_runs = hyp.n_runs;
+    let j = &res.jacobian;
+    let mut row0 = vec![0usize; n_runs + 1];
+    for (k, l) in layouts.iter().enumerate() {
+        row0[k + 1] = row0[k] + l.iter().map(|x| x.1).sum::<usize>();
+    }
+    let np = hyp.n_params();
+    let prior_h: Vec<f64> = specs
+        .iter()
+        .map(|s| 1.0 / (s.prior_sigma * s.prior_sigma))
+        .collect();
+    let (mut ho_before, mut ho_after) = (0.0, 0.0);
+    let (mut ho_before_all, mut ho_after_all) = (0.0, 0.0);
+    // The same in the Huber loss, for the acceptance: [own before, own after, all
+    // before, all after].
+    let mut robust = [0.0f64; 4];
+    let mut folds_robust = [0usize; 2];
+    let mut folds_improved = 0usize;
+    let mut folds_improved_own = 0usize;
+    let mut extrap = f64::NAN;
+    let extrap_run = case
+        .runs
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.v0_mps.total_cmp(&b.1.v0_mps))
+        .map(|x| x.0);
+    let jtj = j.transpose() * j;
+    let mut g_full = j.transpose() * DVector::from_column_slice(&res.residual);
+    for (q, sp) in specs.iter().enumerate() {
+        g_full[q] += (res.theta[q] - sp.center) / (sp.prior_sigma * sp.prior_sigma);
+    }
+    for k in 0..n_runs {
+        let mut hm = DMatrix::<f64>::zeros(np, np);
+        let mut g = DVector::<f64>::zeros(np);
+        let rk = &res.residual[row0[k]..row0[k + 1]];
+        let jk = j.rows(row0[k], row0[k + 1] - row0[k]);
+        // H_{−k} = JᵀJ − J_kᵀJ_k + prior and g_{−k} = Jᵀr + prior gradient − J_kᵀ r_k:
+        // a Newton step to the optimum of the fit without run k (exact for a
+        // linear model, and right even when the joint fit stopped short of its optimum).
+        let jktjk = jk.transpose() * jk;
+        hm += &jtj - jktjk;
+        for q in 0..np {
+            hm[(q, q)] += prior_h[q];
+        }
+        g += &g_full;
+        g -= jk.transpose() * DVector::from_column_slice(rk);
+        // The held-out run's own nuisance parameters stay at their fit, and so do the
+        // nominal parameters: they are common to both models (the null's baseline is
+        // the nominal calibration on all runs too), and re-estimating them without a
+        // run that alone pins one of them (e.g. the only run on a surface for the
+        // friction scale) extrapolates that run badly for reasons unrelated to the
+        // effect.
+        let mut fixed = hyp.run_columns(k);
+        fixed.extend((0..hyp.n_nominal).filter(|q| !free_nominal.contains(q)));
+        for &q in &fixed {
+            for c in 0..np {
+                hm[(q, c)] = 0.0;
+                hm[(c, q)] = 0.0;
+            }
+            hm[(q, q)] = 1.0;
+            g[q] = 0.0;
+        }
+        let Some(inv) = hm.try_inverse() else {
+            continue;
+        };
+        let dtheta = -(inv * g);
+        let mut th: Vec<f64> = res.theta.clone();
+        for q in 0..np {
+            let sp = &specs[q];
+            th[q] = (th[q] + dtheta[q])
+                .clamp(sp.center - 0.999 * sp.bound, sp.center + 0.999 * sp.bound);
+        }
+        let m_k = hyp.unpack(nominal, &th);
+        let Ok(after) = fitter.run_resid(k, &m_k) else {
+            continue;
+        };
+        let before = &r0[k];
+        let b_aff = sse_channels(std::slice::from_ref(before), &affected);
+        let a_aff = sse_channels(std::slice::from_ref(&after), &affected);
+        let b_all = super::signal::energy(&before.0);
+        let a_all = super::signal::energy(&after.0);
+        ho_before += b_aff;
+        ho_after += a_aff;
+        ho_before_all += b_all;
+        ho_after_all += a_all;
+        if a_all < b_all {
+            folds_improved += 1;
+        }
+        if a_aff < b_aff {
+            folds_improved_own += 1;
+        }
+        let one_b = std::slice::from_ref(before);
+        let one_a = std::slice::from_ref(&after);
+        let rb = [
+            huber_channels(one_b, &affected),
+            huber_channels(one_a, &affected),
+            huber_channels(one_b, &ALL_CHANNELS),
+            huber_channels(one_a, &ALL_CHANNELS),
+        ];
+        for q in 0..4 {
+            robust[q] += rb[q];
+        }
+        folds_robust[0] += usize::from(rb[1] < rb[0]);
+        folds_robust[1] += usize::from(rb[3] < rb[2]);
+        if Some(k) == extrap_run {
+            extrap = 1.0 - a_all / b_all.max(1e-300);
+        }
+    }
+    Loro {
+        own: [ho_before, ho_after],
+        all: [ho_before_all, ho_after_all],
+        robust,
+        folds_robust,
+        folds_improved,
+        folds_improved_own,
+        extrap,
+    }
 }
 
 fn param_name(h: &Hyp, col: usize) -> String {
