@@ -1039,10 +1039,55 @@ pub(crate) fn test_effects(
             tested[*b].0.evidence["heldout_shrink_all_channels_robust"]
                 .total_cmp(&tested[*a].0.evidence["heldout_shrink_all_channels_robust"])
         });
+        // 4. Nominal challengers: an effect is not named where recalibrating one more nominal
+        // parameter (a mass, an inertia, a stiffness the calibration keeps at its nominal
+        // value) explains its held-out gap as well. The passing effects in order; the first
+        // that no challenger matches is the one accepted.
+        let mut survivor = None;
+        if forced.is_none() {
+            for &i in &pass {
+                let e = &tested[i].0;
+                let id = EffectId::parse(&e.id).expect("id");
+                let claim = (
+                    e.evidence["heldout_shrink_robust"],
+                    e.evidence["heldout_shrink_all_channels_robust"],
+                );
+                let ch = challenge(&fitter, case, opts, h, &model, &r0, id, claim);
+                let e = &mut tested[i].0;
+                let matched = ch.as_ref().is_some_and(|c| c.matches(claim, h.heldout_tol));
+                if let Some(c) = &ch {
+                    e.evidence
+                        .insert("challenger_shrink_robust".into(), c.lo.robust_own());
+                    e.evidence.insert(
+                        "challenger_shrink_all_channels_robust".into(),
+                        c.lo.robust_all(),
+                    );
+                    let verdict = if matched {
+                        "explains as much: not named"
+                    } else {
+                        "explains less"
+                    };
+                    e.confounded_with.push(format!(
+                        "nominal {} ×{:.3} {verdict} (held-out {:.2} own / {:.2} all, \
+                         against {:.2} / {:.2})",
+                        c.param.key(),
+                        c.factor,
+                        c.lo.robust_own(),
+                        c.lo.robust_all(),
+                        claim.0,
+                        claim.1
+                    ));
+                }
+                if !matched {
+                    survivor = Some(i);
+                    break;
+                }
+            }
+        }
         let best = if forced.is_some() {
             (!tested.is_empty()).then_some(0)
         } else {
-            pass.first().copied()
+            survivor
         };
         // Confusable alternatives: another tested effect within 30 % of the best's held-out
         // improvement.
@@ -1085,6 +1130,112 @@ pub(crate) fn test_effects(
         }
     }
     Ok(out)
+}
+
+/// Nominal parameters that the calibration keeps at their nominal values and that may stand
+/// in for an effect: the rotor and stator masses, the rotor inertia, the bearing stiffness,
+/// the tyre's sidewall and tangential stiffnesses.
+pub(crate) const CHALLENGERS: [CalParam; 6] = [
+    CalParam::MMr,
+    CalParam::MMs,
+    CalParam::IMr,
+    CalParam::KBear,
+    CalParam::KTrd,
+    CalParam::KTrt,
+];
+
+/// The best nominal challenger of an effect: the parameter, its fitted factor and its
+/// leave-one-run-out sums on the effect's channels.
+struct Challenger {
+    param: CalParam,
+    factor: f64,
+    lo: Loro,
+}
+
+impl Challenger {
+    /// Whether it explains as much as the effect's held-out claim (own, all channels; Huber),
+    /// on both sets within `tol`.
+    fn matches(&self, claim: (f64, f64), tol: f64) -> bool {
+        self.margin(claim) >= -tol
+    }
+
+    fn margin(&self, claim: (f64, f64)) -> f64 {
+        (self.lo.robust_own() - claim.0).min(self.lo.robust_all() - claim.1)
+    }
+}
+
+/// Fits each of [`CHALLENGERS`] not already calibrated, one at a time, on top of the current
+/// `model` (without the effect `id`), and tests it leave-one-run-out on `id`'s signature
+/// channels exactly as the effect was tested. Returns the one closest to (or beyond) the
+/// effect's held-out `claim`.
+#[allow(clippy::too_many_arguments)]
+fn challenge(
+    fitter: &Fitter<'_>,
+    case: &Case,
+    opts: &DiagnoseOptions,
+    h: &HypOptions,
+    model: &Model,
+    r0: &[RunResid],
+    id: EffectId,
+    claim: (f64, f64),
+) -> Option<Challenger> {
+    let n_runs = case.runs.len();
+    let affected: Vec<usize> = id
+        .signature()
+        .channels
+        .iter()
+        .filter_map(|c| super::sensors::output_index(c))
+        .collect();
+    let layouts: Vec<Layout> = r0.iter().map(|(_, l)| l.clone()).collect();
+    // Half the budget of an effect's fit: the fit starts at the current model's optimum and
+    // adds a single unknown.
+    let cal = CalOptions {
+        max_iters: (h.fit_iters / 2).max(3),
+        ..opts.cal
+    };
+    let mut best: Option<Challenger> = None;
+    for p in CHALLENGERS {
+        if opts.calibrate.contains(&p) {
+            continue;
+        }
+        let mut nominal = opts.calibrate.clone();
+        nominal.push(p);
+        let hyp = Hyp {
+            ids: model.effects.iter().map(|e| e.id).collect(),
+            n_nominal: nominal.len(),
+            n_runs,
+        };
+        let specs = hyp.specs(&nominal, model, &opts.cal);
+        let f = |theta: &[f64]| -> Result<Vec<f64>> {
+            let m = hyp.unpack(&nominal, theta);
+            Ok(fitter.resid(&m)?.into_iter().flat_map(|(v, _)| v).collect())
+        };
+        let Ok(res) = calibrate_spec(&f, &specs, &cal) else {
+            continue;
+        };
+        let col = nominal.len() - 1;
+        let lo = loro(
+            fitter,
+            case,
+            &hyp,
+            &nominal,
+            &res,
+            &specs,
+            &[col],
+            &layouts,
+            r0,
+            &affected,
+        );
+        let c = Challenger {
+            param: p,
+            factor: res.theta[col].exp(),
+            lo,
+        };
+        if none_or(best.as_ref(), |b| c.margin(claim) > b.margin(claim)) {
+            best = Some(c);
+        }
+    }
+    best
 }
 
 /// The leave-one-run-out held-out sums of a fit (one Newton step without each run, then a
@@ -1216,8 +1367,8 @@ fn loro(
             continue;
         };
         let before = &r0[k];
-        let b_aff = sse_channels(std::slice::from_ref(before), &affected);
-        let a_aff = sse_channels(std::slice::from_ref(&after), &affected);
+        let b_aff = sse_channels(std::slice::from_ref(before), affected);
+        let a_aff = sse_channels(std::slice::from_ref(&after), affected);
         let b_all = super::signal::energy(&before.0);
         let a_all = super::signal::energy(&after.0);
         ho_before += b_aff;
@@ -1233,8 +1384,8 @@ fn loro(
         let one_b = std::slice::from_ref(before);
         let one_a = std::slice::from_ref(&after);
         let rb = [
-            huber_channels(one_b, &affected),
-            huber_channels(one_a, &affected),
+            huber_channels(one_b, affected),
+            huber_channels(one_a, affected),
             huber_channels(one_b, &ALL_CHANNELS),
             huber_channels(one_a, &ALL_CHANNELS),
         ];
@@ -1338,6 +1489,26 @@ mod tests {
         assert!(heldout_ok(&entry(0.70, -0.01, 6.0, 5.0), &h, 6));
         // Neither reaches the threshold.
         assert!(!heldout_ok(&entry(0.14, 0.14, 6.0, 6.0), &h, 6));
+    }
+
+    #[test]
+    fn a_challenger_matches_only_when_it_reaches_the_claim_on_both_channel_sets() {
+        // Huber sums [own before, own after, all before, all after].
+        let ch = |own: f64, all: f64| Challenger {
+            param: CalParam::MMr,
+            factor: 1.0,
+            lo: Loro {
+                robust: [1.0, 1.0 - own, 1.0, 1.0 - all],
+                ..Default::default()
+            },
+        };
+        let claim = (0.30, 0.10);
+        assert!(ch(0.30, 0.10).matches(claim, 0.02));
+        assert!(ch(0.29, 0.40).matches(claim, 0.02));
+        // Better on all channels, clearly worse on the effect's own: the effect stays.
+        assert!(!ch(0.20, 0.40).matches(claim, 0.02));
+        assert!(!ch(0.50, 0.05).matches(claim, 0.02));
+        assert!((ch(0.5, 0.2).margin(claim) - 0.1).abs() < 1e-12);
     }
 
     #[test]

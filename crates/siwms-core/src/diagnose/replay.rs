@@ -39,6 +39,16 @@ pub enum CalParam {
     MuScale,
     /// Sidewall stiffness k_trd.
     KTrd,
+    /// Rotor (wheel + motor rotor) mass m_mr.
+    MMr,
+    /// Stator + axle mass m_ms.
+    MMs,
+    /// Rotor polar inertia I_mr.
+    IMr,
+    /// Bearing stiffness k_bear.
+    KBear,
+    /// Tangential tyre-ring stiffness k_trt.
+    KTrt,
 }
 
 impl CalParam {
@@ -50,6 +60,11 @@ impl CalParam {
             Self::CSus => "vehicle.c_sus",
             Self::MuScale => "friction.c1_scale",
             Self::KTrd => "tire.k_trd",
+            Self::MMr => "vehicle.m_mr",
+            Self::MMs => "vehicle.m_ms",
+            Self::IMr => "vehicle.I_mr",
+            Self::KBear => "vehicle.k_bear",
+            Self::KTrt => "tire.k_trt",
         }
     }
 
@@ -61,6 +76,11 @@ impl CalParam {
             Self::CSus => cfg.vehicle.c_sus,
             Self::MuScale => 1.0,
             Self::KTrd => cfg.tire.k_trd,
+            Self::MMr => cfg.vehicle.m_mr,
+            Self::MMs => cfg.vehicle.m_ms,
+            Self::IMr => cfg.vehicle.i_mr,
+            Self::KBear => cfg.vehicle.k_bear,
+            Self::KTrt => cfg.tire.k_trt,
         }
     }
 }
@@ -211,6 +231,11 @@ pub fn run_config(base: &Config, run: &RunData, factors: &[(CalParam, f64)], dt:
             CalParam::KSus => cfg.vehicle.k_sus *= f,
             CalParam::CSus => cfg.vehicle.c_sus *= f,
             CalParam::KTrd => cfg.tire.k_trd *= f,
+            CalParam::MMr => cfg.vehicle.m_mr *= f,
+            CalParam::MMs => cfg.vehicle.m_ms *= f,
+            CalParam::IMr => cfg.vehicle.i_mr *= f,
+            CalParam::KBear => cfg.vehicle.k_bear *= f,
+            CalParam::KTrt => cfg.tire.k_trt *= f,
             CalParam::MuScale => {}
         }
     }

@@ -683,3 +683,110 @@ fn pooled_cross_correlation_finds_a_delayed_copy_and_not_independent_noise() {
     assert!(r < 0.065, "{r}");
     assert!(r < REACH_COHERENCE);
 }
+
+/// The benchmark's null case seed-2030 c010 (its generator TOML) with a rotor 8 % heavier and a
+/// stator 8 % lighter than nominal.
+const HEAVIER_ROTOR_NULL: &str = r#"
+name = "heavier rotor"
+seed = 1850875027
+sample_rate_hz = 1000.0
+truth_dt = 1e-5
+t_cruise = 0.3
+
+[perturb]
+"vehicle.m_mr" = 1.08
+"vehicle.m_ms" = 0.92
+c_sus = 0.9342978299455554
+k_sus = 1.0183125438827618
+m_s = 0.9333744612211662
+mu_scale = 0.9599119294370184
+
+[sensors]
+v_vehicle = { noise_rms = 0.00832553401305826 }
+omega_wheel = { noise_rms = 0.03511695780472211 }
+az_body = { noise_rms = 0.019119260775571096, bandwidth_hz = 200.0 }
+ax_body = { noise_rms = 0.024230190481505286, bandwidth_hz = 200.0 }
+Fz_tire = { noise_rms = 17.948674930722653 }
+z_susp = { noise_rms = 9.830127399759187e-5 }
+az_axle = { noise_rms = 0.13843226399671546, bandwidth_hz = 400.0 }
+
+[effects]
+
+[[run]]
+id = "r0_b49_C_dry"
+manoeuvre = "abs_braking"
+v0_kmh = 49.3
+surface = "dry_asphalt"
+road_class = "C"
+road_seed = 1314285507
+motor_on = false
+duration_s = 1.0
+noise_seed = 0
+
+[[run]]
+id = "r1_b49_C_dry"
+manoeuvre = "abs_braking"
+v0_kmh = 49.3
+surface = "dry_asphalt"
+road_class = "C"
+road_seed = 1314285507
+motor_on = false
+duration_s = 1.0
+noise_seed = 1
+
+[[run]]
+id = "r2_c51_B"
+manoeuvre = "constant_speed"
+v0_kmh = 51.3
+surface = "wet_asphalt"
+road_class = "B"
+road_seed = 461508661
+motor_on = false
+duration_s = 1.0
+noise_seed = 0
+
+[[run]]
+id = "r3_b52_B_cement"
+manoeuvre = "abs_braking"
+v0_kmh = 52.3
+surface = "dry_cement"
+road_class = "B"
+road_seed = 179277424
+motor_on = false
+duration_s = 1.0
+noise_seed = 0
+"#;
+
+#[test]
+fn a_heavier_rotor_is_a_nominal_parameter_not_an_effect() {
+    // m_mr and m_ms are parameters the calibration keeps at their nominal values. Without the
+    // nominal challengers a first-order accelerometer low-pass at ≈ 220 Hz passed every test
+    // on this case (held-out 0.23 on its own channels az_body, ax_body). The m_mr challenger
+    // explains the gap better (0.46), so no effect may be named, and the report says why.
+    let (case, _) = case_from(HEAVIER_ROTOR_NULL);
+    let d = diagnose(&case, &DiagnoseOptions::default()).unwrap();
+    print_report(&d.report);
+    for c in &d.report.candidates {
+        eprintln!("{} {:?} {:?}", c.id, c.evidence, c.confounded_with);
+    }
+    assert!(d.report.effects.is_empty(), "{:?}", d.report.effects);
+    assert_ne!(d.report.status, "effect");
+    let withdrawn: Vec<&EffectEntry> = d
+        .report
+        .candidates
+        .iter()
+        .filter(|c| {
+            c.confounded_with
+                .iter()
+                .any(|t| t.contains("vehicle.m_mr") && t.contains("explains as much: not named"))
+        })
+        .collect();
+    assert!(!withdrawn.is_empty(), "{:?}", d.report.candidates);
+    for c in withdrawn {
+        assert!(
+            c.evidence["challenger_shrink_robust"] > c.evidence["heldout_shrink_robust"] - 0.02,
+            "{:?}",
+            c.evidence
+        );
+    }
+}
