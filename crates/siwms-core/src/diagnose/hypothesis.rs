@@ -881,12 +881,7 @@ pub(crate) fn test_effects(
                 row0[k + 1] = row0[k] + l.iter().map(|x| x.1).sum::<usize>();
             }
             let np = hyp.n_params();
-            let affected: Vec<usize> =
-                s.id.signature()
-                    .channels
-                    .iter()
-                    .filter_map(|c| super::sensors::output_index(c))
-                    .collect();
+            let affected = own_channels(s.id);
             // Held-out: one Gauss–Newton step without run k, then replay run k.
             let lo = loro(
                 &fitter,
@@ -1180,12 +1175,7 @@ fn challenge(
     claim: (f64, f64),
 ) -> Option<Challenger> {
     let n_runs = case.runs.len();
-    let affected: Vec<usize> = id
-        .signature()
-        .channels
-        .iter()
-        .filter_map(|c| super::sensors::output_index(c))
-        .collect();
+    let affected = own_channels(id);
     let layouts: Vec<Layout> = r0.iter().map(|(_, l)| l.clone()).collect();
     // Half the budget of an effect's fit: the fit starts at the current model's optimum and
     // adds a single unknown.
