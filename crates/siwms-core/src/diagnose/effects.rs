@@ -174,7 +174,17 @@ const P_WHEEL_SPEED_QUANTIZATION: [ParamSpec; 2] = [
     pspec("latency_s", "s", 0.0, 0.01, Scale::Linear),
 ];
 const P_ACCEL_LOWPASS: [ParamSpec; 1] = [pspec("fc_hz", "Hz", 1.0, 400.0, Scale::Log)];
-const P_UEMF: [ParamSpec; 1] = [pspec("k_u", "N/m per N·m", 10.0, 3e6, Scale::Log)];
+const P_UEMF: [ParamSpec; 2] = [
+    pspec("k_u", "N/m per N·m", 10.0, 3e6, Scale::Log),
+    ParamSpec {
+        name: "phase_rad",
+        unit: "rad",
+        lo: -core::f64::consts::PI,
+        hi: core::f64::consts::PI,
+        scale: Scale::Linear,
+        per_run: true,
+    },
+];
 
 use EffectId::*;
 
@@ -383,10 +393,10 @@ impl EffectId {
                                on the accelerometers only",
             },
             Uemf => Signature {
-                channels: &["az_axle", "Fz_tire", "ax_body"],
+                channels: &["az_axle", "ax_body"],
                 bands: &["bearing", "tyre_belt", "wheel_hop"],
                 phases: &["abs_high_speed", "abs_low_speed"],
-                orders: &[24.0],
+                orders: &[6.0, 24.0],
                 needs_motor: true,
                 needs_road: false,
                 confused_with: &[BearingClearance],
@@ -407,7 +417,7 @@ impl EffectId {
             RoadEnveloping => "zero-phase exponential smoothing of the measured road over a length ℓ",
             WheelSpeedQuantization => "mean of ω over one tooth period 2π/(N ω), reported with a latency",
             AccelLowpass => "first-order low-pass at f_c on az_body and ax_body",
-            Uemf => "negative radial stiffness k_u·|T_motor| between rotor and stator",
+            Uemf => "stroke-resolved UEMF: one phase at a time pulls the rotor along its axis with 2 k_u |T_motor| cos²β (Eq. 8 gap law), phase per run",
         }
     }
 }
@@ -463,7 +473,7 @@ pub struct PlantAddons {
     /// UEMF negative stiffness per N·m of motor torque, N/m/(N·m), with the static bearing sag
     /// and the cap on the negative stiffness (0.9 k_bear: beyond it the rotor would touch the
     /// stator, which the replay cannot represent).
-    pub uemf: Option<(f64, f64, f64)>,
+    pub uemf: Option<UemfForm>,
     /// Nominal c_sus (for the asymmetry), N·s/m.
     pub c_sus: f64,
 }
@@ -552,7 +562,14 @@ impl PlantAddons {
     }
 
     /// The addons of `effects` for run `run`, with the plant's nominal values.
-    pub fn of(effects: &[EffectValue], run: usize, c_sus: f64, k_bear: f64, sag: f64) -> Self {
+    pub fn of(
+        effects: &[EffectValue],
+        run: usize,
+        c_sus: f64,
+        k_bear: f64,
+        sag: f64,
+        l_g: f64,
+    ) -> Self {
         let mut a = Self {
             c_sus,
             ..Default::default()
@@ -576,16 +593,32 @@ impl PlantAddons {
                 StaticEccentricity => {
                     a.imbalance = Some((e.get("m_e_kgm", run), e.get("phase_rad", run)))
                 }
-                Uemf => a.uemf = Some((e.get("k_u", run), sag, 0.9 * k_bear)),
+                Uemf => {
+                    a.uemf = Some(UemfForm {
+                        k_u: e.get("k_u", run),
+                        sag,
+                        cap: 0.9 * k_bear,
+                        phase: e.get("phase_rad", run),
+                        l_g,
+                    })
+                }
                 _ => {}
             }
         }
         a
     }
 
-    /// The extra forces at state `y` with the motor braking torque `t_motor` (N·m).
+    /// The extra forces at state `y` with the motor braking torque `t_motor` (N·m), the rotor
+    /// angle taken from the state.
     #[inline]
     pub fn forces(&self, y: &[f64; N], t_motor: f64) -> ExtraForces {
+        self.forces_at(y, t_motor, y[idx::TH_MR])
+    }
+
+    /// The extra forces at state `y` with the motor braking torque `t_motor` (N·m) and the
+    /// rotor angle `theta` (rad) for the UEMF's stroke sequence.
+    #[inline]
+    pub fn forces_at(&self, y: &[f64; N], t_motor: f64, theta: f64) -> ExtraForces {
         let mut f = ExtraForces::ZERO;
         if !self.any() {
             return f;
@@ -614,14 +647,85 @@ impl PlantAddons {
             f.rotor_x += a * c;
             f.rotor_z += a * s;
         }
-        if let Some((k_u, sag, cap)) = self.uemf {
+        if let Some(u) = &self.uemf {
             // Pulls the rotor away from the stator's centre: + on the rotor, − on the stator,
             // i.e. a negative contribution to the bearing forces.
-            let k = (k_u * t_motor.abs()).min(cap);
-            f.f_bv -= k * (dz - sag);
-            f.f_bl -= k * dx;
+            let (fz, fx) = u.force(theta, dz, dx, t_motor);
+            f.f_bv -= fz;
+            f.f_bl -= fx;
         }
         f
+    }
+}
+
+/// The library's UEMF, resolved once per run: one phase conducts at a time (the 8/6
+/// four-phase machine's stroke sequence, [`stroke_weight`]), carrying the whole measured motor
+/// torque, and pulls the rotor along its own axis β with the gap law of Eq. 8,
+/// F = 2 k_u |T| s² e/(1 − s² e²/l_g²) along each of z (s² = cos²β) and x (s² = sin²β), e the
+/// dynamic eccentricity on that axis. Its mean small-eccentricity stiffness over a cycle is
+/// k_u |T| on both axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UemfForm {
+    /// Stiffness per N·m of motor torque, N/m/(N·m).
+    pub k_u: f64,
+    /// Static bearing sag (the gap is centred under the static load), m.
+    pub sag: f64,
+    /// Largest negative secant stiffness on either axis (0.9 k_bear: beyond it the rotor
+    /// would touch the stator, which the replay cannot represent), N/m.
+    pub cap: f64,
+    /// Offset of the stroke sequence at the rotor angle 0 (rad of the 60° four-stroke cycle).
+    pub phase: f64,
+    /// Nominal air gap, m.
+    pub l_g: f64,
+}
+
+impl UemfForm {
+    /// (F_z, F_x) on the rotor (N, along the eccentricity) at rotor angle `theta` (rad),
+    /// rotor-minus-stator displacement (`dz`, `dx`) (m) and motor torque `t_motor` (N·m).
+    #[inline]
+    pub fn force(&self, theta: f64, dz: f64, dx: f64, t_motor: f64) -> (f64, f64) {
+        let k = 2.0 * self.k_u * t_motor.abs();
+        let w = stroke_weight(theta, self.phase);
+        let ez = dz - self.sag;
+        let axis = |s2: f64, e: f64| -> f64 {
+            let q = (s2 * e * e / (self.l_g * self.l_g)).min(0.9);
+            (k * s2 / (1.0 - q)).min(self.cap) * e
+        };
+        (axis(w, ez), axis(1.0 - w, dx))
+    }
+}
+
+/// Strokes per revolution of the 8/6 four-phase machine (N_r·q).
+pub const STROKES_PER_REV: f64 = 24.0;
+
+/// Vertical share cos²β of the conducting phase, by stroke of the four-stroke cycle (the phase
+/// axes β = 0°, 135°, 90°, 45° come in that order, 15° apart, as the rotor turns).
+const STROKE_COS2: [f64; 4] = [1.0, 0.5, 0.0, 0.5];
+
+/// Fraction of a stroke over which the conduction passes from one phase to the next.
+pub const STROKE_OVERLAP: f64 = 1.0;
+
+/// Vertical weight cos²β of the phase that conducts at rotor angle `theta` (rad) with the
+/// per-run offset `phase` (rad of the 60° four-stroke cycle), linear between neighbouring
+/// strokes over [`STROKE_OVERLAP`]; the longitudinal weight is 1 minus it.
+#[inline]
+pub fn stroke_weight(theta: f64, phase: f64) -> f64 {
+    let u = (theta * STROKES_PER_REV + phase * 4.0) / core::f64::consts::TAU;
+    let u = u - 4.0 * (u / 4.0).floor();
+    let m = u.floor();
+    let frac = u - m;
+    let i = (m as usize) % 4;
+    let h = 0.5 * STROKE_OVERLAP;
+    if frac < h {
+        let prev = STROKE_COS2[(i + 3) % 4];
+        let a = 0.5 + frac / STROKE_OVERLAP;
+        prev + (STROKE_COS2[i] - prev) * a
+    } else if frac > 1.0 - h {
+        let next = STROKE_COS2[(i + 1) % 4];
+        let a = (frac - (1.0 - h)) / STROKE_OVERLAP;
+        STROKE_COS2[i] + (next - STROKE_COS2[i]) * a
+    } else {
+        STROKE_COS2[i]
     }
 }
 
@@ -784,7 +888,7 @@ mod tests {
             values: vec![3.0],
             per_run: vec![],
         };
-        let a = PlantAddons::of(&[e], 0, c, 2e7, 1e-4);
+        let a = PlantAddons::of(&[e], 0, c, 2e7, 1e-4, 0.8e-3);
         let mut y = state();
         let v = 0.3;
         y[idx::Z_MS + idx::VEL] = v;
@@ -874,15 +978,49 @@ mod tests {
 
     #[test]
     fn uemf_form_is_a_negative_stiffness_that_needs_current() {
+        let u = UemfForm {
+            k_u: 1e4,
+            sag: 0.0,
+            cap: 1e12,
+            phase: 0.0,
+            l_g: 0.8e-3,
+        };
         let a = PlantAddons {
-            uemf: Some((1e4, 0.0, 1e9)),
+            uemf: Some(u),
             ..Default::default()
         };
         let mut y = state();
         y[idx::Z_MR] = 1e-5;
         assert_eq!(a.forces(&y, 0.0).f_bv, 0.0);
-        let f = a.forces(&y, 50.0);
-        assert!((f.f_bv + 1e4 * 50.0 * 1e-5).abs() < 1e-12);
+        // Mid-stroke of phase 1 (β = 0): the whole pull is vertical, 2 k_u |T| e/(1 − e²/l_g²).
+        let th = 0.5 * core::f64::consts::TAU / STROKES_PER_REV;
+        assert_eq!(stroke_weight(th, 0.0), 1.0);
+        let e = 2e-4;
+        let (fz, fx) = u.force(th, e, e, -50.0);
+        let exact = 2.0 * 1e4 * 50.0 * e / (1.0 - (e / 0.8e-3f64).powi(2));
+        assert!((fz - exact).abs() < 1e-9 * exact, "{fz} {exact}");
+        assert_eq!(fx, 0.0);
+        // Odd in the eccentricity.
+        let (fz2, _) = u.force(th, -e, 0.0, 50.0);
+        assert_eq!(fz2, -fz);
+        // Over a revolution the small-eccentricity stiffness averages k_u |T| on both axes,
+        // and the two axes share one pull (cos²β + sin²β = 1).
+        let n = 24_000;
+        let (mut kz, mut kx) = (0.0, 0.0);
+        for i in 0..n {
+            let th = core::f64::consts::TAU * (i as f64 + 0.5) / n as f64;
+            let (fz, fx) = u.force(th, 1e-9, 1e-9, 50.0);
+            kz += fz / 1e-9 / n as f64;
+            kx += fx / 1e-9 / n as f64;
+            assert!(((fz + fx) / 1e-9 - 2.0 * 1e4 * 50.0).abs() < 1e-3);
+        }
+        assert!((kz / (1e4 * 50.0) - 1.0).abs() < 1e-6, "{kz}");
+        assert!((kx / (1e4 * 50.0) - 1.0).abs() < 1e-6, "{kx}");
+        // The pattern repeats every 60° of rotor angle (four strokes of 15°) and the phase
+        // shifts it: a quarter cycle later the conducting axis is 90° on (x instead of z).
+        let q = core::f64::consts::FRAC_PI_2;
+        assert!((stroke_weight(th + core::f64::consts::TAU / 6.0, 0.0) - 1.0).abs() < 1e-12);
+        assert!(stroke_weight(th, q * 2.0).abs() < 1e-12);
     }
 
     #[test]

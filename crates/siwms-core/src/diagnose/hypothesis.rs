@@ -104,10 +104,19 @@ type Tested = (EffectEntry, Model, Vec<RunResid>, f64);
 /// friction was still missing; the friction added second removed 25 % of all channels' and
 /// 9 % of its own. In squared error, one fold whose replayed wheel ran into lock outweighed
 /// five folds improved by a 4 ms brake lag.)
+///
+/// The majority is over the folds the effect changes at all (`folds_active`), and of at least
+/// three (two folds must both improve): a UEMF leaves every motor-off run as it was, and its
+/// one motor-on run is split into two folds of time blocks (`PhaseGrid::cv`).
 fn heldout_ok(e: &EffectEntry, h: &HypOptions, n_runs: usize) -> bool {
     let own = e.evidence["heldout_shrink_robust"];
     let all = e.evidence["heldout_shrink_all_channels_robust"];
-    let majority = |k: &str| 2 * e.evidence[k] as usize >= n_runs;
+    let n = e
+        .evidence
+        .get("folds_active")
+        .map_or(n_runs, |a| *a as usize)
+        .max(3);
+    let majority = |k: &str| 2 * e.evidence[k] as usize >= n;
     let claim_own = own >= h.min_heldout_shrink && majority("folds_improved_own_robust");
     let claim_all = all >= h.min_heldout_shrink && majority("folds_improved_robust");
     (claim_own || claim_all) && own > -h.heldout_tol && all > -h.heldout_tol
@@ -826,6 +835,8 @@ pub(crate) fn test_effects(
         }
         // 2–3. Joint fit and tests of each shortlisted effect.
         let mut tested: Vec<Tested> = Vec::new();
+        // The runs a grid-tested effect was scored on (its challengers are scored there too).
+        let mut scored_runs: BTreeMap<EffectId, Vec<usize>> = BTreeMap::new();
         for s in &shortlist {
             let mut ids_h: Vec<EffectId> = model.effects.iter().map(|e| e.id).collect();
             ids_h.push(s.id);
@@ -834,8 +845,16 @@ pub(crate) fn test_effects(
                 n_nominal: opts.calibrate.len(),
                 n_runs,
             };
+            let grid = if grid_tested(s.id) {
+                PhaseGrid::build(&fitter, case, &model, &r0, s.id)
+            } else {
+                None
+            };
             let mut start = model.clone();
-            start.effects.push(s.start.clone());
+            start.effects.push(
+                grid.as_ref()
+                    .map_or_else(|| s.start.clone(), |g| g.best_value(n_runs)),
+            );
             let specs = hyp.specs(&opts.calibrate, &start, &opts.cal);
             let layouts: Vec<Layout> = r0.iter().map(|(_, l)| l.clone()).collect();
             let f = |theta: &[f64]| -> Result<Vec<f64>> {
@@ -882,19 +901,40 @@ pub(crate) fn test_effects(
             }
             let np = hyp.n_params();
             let affected = own_channels(s.id);
-            // Held-out: one Gauss–Newton step without run k, then replay run k.
-            let lo = loro(
-                &fitter,
-                case,
-                &hyp,
-                &opts.calibrate,
-                &res,
-                &specs,
-                &[],
-                &layouts,
-                &r0,
-                &affected,
-            );
+            // The run that alone carries the effect's global parameters, if one does.
+            let run_cols: Vec<usize> = (0..n_runs).flat_map(|k| hyp.run_columns(k)).collect();
+            let global_new: Vec<usize> = new_cols
+                .iter()
+                .copied()
+                .filter(|c| !run_cols.contains(c))
+                .collect();
+            let split = match &grid {
+                Some(g) => (g.active.len() == 1).then(|| g.active[0]),
+                None => single_active_run(j, &layouts, &global_new),
+            };
+            // Held-out: one Gauss–Newton step without run k, then replay run k (or the
+            // grid's cross-validation).
+            let lo = match &grid {
+                Some(g) => g.cv(fastest_run(case), &r0, &affected),
+                None => loro(
+                    &fitter,
+                    case,
+                    &hyp,
+                    &opts.calibrate,
+                    &res,
+                    &specs,
+                    &global_new,
+                    &[],
+                    &layouts,
+                    &r0,
+                    &affected,
+                    split,
+                    None,
+                ),
+            };
+            if let Some(g) = &grid {
+                scored_runs.insert(s.id, g.active.clone());
+            }
             let heldout_shrink = lo.shrink_own();
             let heldout_all = lo.shrink_all();
             // Parametric bootstrap of the linearised LR statistic under AR(4) noise.
@@ -978,7 +1018,11 @@ pub(crate) fn test_effects(
                 lo.folds_robust[0] as f64,
             );
             evidence.insert("folds_improved_robust".into(), lo.folds_robust[1] as f64);
-            evidence.insert("folds".into(), n_runs as f64);
+            evidence.insert("folds".into(), lo.folds as f64);
+            evidence.insert("folds_active".into(), lo.folds_active as f64);
+            if let Some(k) = split {
+                evidence.insert("heldout_blocks_of_run".into(), k as f64);
+            }
             evidence.insert("n_eff".into(), n_eff);
             if s.id == EffectId::BrakeLag {
                 let delay = ev.get("dead_time_s", 0) + ev.get("tau_s", 0);
@@ -1047,7 +1091,11 @@ pub(crate) fn test_effects(
                     e.evidence["heldout_shrink_robust"],
                     e.evidence["heldout_shrink_all_channels_robust"],
                 );
-                let ch = challenge(&fitter, case, opts, h, &model, &r0, id, claim);
+                let split = e.evidence.get("heldout_blocks_of_run").map(|k| *k as usize);
+                let scored = scored_runs.get(&id).map(|v| v.as_slice());
+                let ch = challenge(
+                    &fitter, case, opts, h, &model, &r0, id, claim, split, scored,
+                );
                 let e = &mut tested[i].0;
                 let matched = ch.as_ref().is_some_and(|c| c.matches(claim, h.heldout_tol));
                 if let Some(c) = &ch {
@@ -1173,6 +1221,8 @@ fn challenge(
     r0: &[RunResid],
     id: EffectId,
     claim: (f64, f64),
+    split: Option<usize>,
+    scored: Option<&[usize]>,
 ) -> Option<Challenger> {
     let n_runs = case.runs.len();
     let affected = own_channels(id);
@@ -1212,9 +1262,12 @@ fn challenge(
             &res,
             &specs,
             &[col],
+            &[col],
             &layouts,
             r0,
             &affected,
+            split,
+            scored,
         );
         let c = Challenger {
             param: p,
@@ -1246,6 +1299,11 @@ struct Loro {
     folds_improved_own: usize,
     /// All-channel shrink of the fastest run (the extrapolation run).
     extrap: f64,
+    /// Folds in which the held-out residual changed at all (an effect inert in a run, a
+    /// UEMF on a motor-off run, leaves that fold as it was).
+    folds_active: usize,
+    /// Folds in all.
+    folds: usize,
 }
 
 impl Loro {
@@ -1263,10 +1321,77 @@ impl Loro {
     }
 }
 
+/// The run with the highest initial speed (the extrapolation run of the held-out tests).
+fn fastest_run(case: &Case) -> Option<usize> {
+    case.runs
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.v0_mps.total_cmp(&b.1.v0_mps))
+        .map(|x| x.0)
+}
+
+/// Length of the time blocks into which a run is split when it is the only run an effect
+/// acts on (s): half a replay window, so that each block's neighbours carry the other fold.
+pub const SPLIT_BLOCK_S: f64 = 0.1;
+
+/// The run that alone carries the sensitivity of the columns `cols` of the Jacobian `j`
+/// (rows laid out by `layouts`): more than 99.9 % of Σ J² over those columns. None when
+/// two or more runs share it, or when `cols` is empty.
+fn single_active_run(j: &DMatrix<f64>, layouts: &[Layout], cols: &[usize]) -> Option<usize> {
+    if cols.is_empty() || layouts.len() < 2 {
+        return None;
+    }
+    let mut e = vec![0.0; layouts.len()];
+    let mut row = 0usize;
+    for (k, l) in layouts.iter().enumerate() {
+        let n: usize = l.iter().map(|x| x.1).sum();
+        for i in row..row + n {
+            for &c in cols {
+                e[k] += j[(i, c)] * j[(i, c)];
+            }
+        }
+        row += n;
+    }
+    let total: f64 = e.iter().sum();
+    if total <= 0.0 {
+        return None;
+    }
+    e.iter().position(|x| *x > 0.999 * total)
+}
+
+/// Block parity of each row of run `k` (its channels' samples in order): which of the two
+/// interleaved folds of [`SPLIT_BLOCK_S`] blocks the sample belongs to.
+fn block_parity(t: &[f64], layout: &Layout) -> Vec<u8> {
+    let t0 = t.first().copied().unwrap_or(0.0);
+    let mut out = Vec::new();
+    for (_, n) in layout {
+        out.extend(
+            t.iter()
+                .take(*n)
+                .map(|x| (((x - t0) / SPLIT_BLOCK_S).floor() as i64).rem_euclid(2) as u8),
+        );
+    }
+    out
+}
+
+/// `r` with the rows outside fold `keep` set to zero (the sums then run over the fold only).
+fn masked(r: &RunResid, parity: &[u8], keep: u8) -> RunResid {
+    let v =
+        r.0.iter()
+            .zip(parity)
+            .map(|(x, p)| if *p == keep { *x } else { 0.0 })
+            .collect();
+    (v, r.1.clone())
+}
+
 /// Leave-one-run-out test of the fit `res` (unknowns `specs`) of hypothesis `hyp` over the
 /// nominal parameters `nominal` against the current residuals `r0`. The nominal parameters
 /// stay at their fit in every fold, except the columns `free_nominal` (a nominal parameter
-/// under test as a challenger, re-estimated like an effect's).
+/// under test as a challenger, re-estimated like an effect's). The run `split`, when given,
+/// is left out in two folds of interleaved [`SPLIT_BLOCK_S`] blocks instead of whole: the
+/// run that alone carries an effect (the only motor-on run of a UEMF) says nothing about it
+/// when left out whole. With `scored`, only those runs are folds (a challenger scored where
+/// the effect it challenges was).
 #[allow(clippy::too_many_arguments)]
 fn loro(
     fitter: &Fitter<'_>,
@@ -1275,10 +1400,13 @@ fn loro(
     nominal: &[CalParam],
     res: &super::calibrate::CalResult,
     specs: &[CalSpec],
+    probe_cols: &[usize],
     free_nominal: &[usize],
     layouts: &[Layout],
     r0: &[RunResid],
     affected: &[usize],
+    split: Option<usize>,
+    scored: Option<&[usize]>,
 ) -> Loro {
     let n_runs = hyp.n_runs;
     let j = &res.jacobian;
@@ -1300,26 +1428,49 @@ fn loro(
     let mut folds_improved = 0usize;
     let mut folds_improved_own = 0usize;
     let mut extrap = f64::NAN;
-    let extrap_run = case
-        .runs
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.v0_mps.total_cmp(&b.1.v0_mps))
-        .map(|x| x.0);
+    let extrap_run = fastest_run(case);
     let jtj = j.transpose() * j;
     let mut g_full = j.transpose() * DVector::from_column_slice(&res.residual);
     for (q, sp) in specs.iter().enumerate() {
         g_full[q] += (res.theta[q] - sp.center) / (sp.prior_sigma * sp.prior_sigma);
     }
+    let mut folds: Vec<(usize, Option<u8>)> = Vec::new();
     for k in 0..n_runs {
+        if scored.is_some_and(|sc| !sc.contains(&k)) {
+            continue;
+        }
+        if Some(k) == split {
+            folds.push((k, Some(0)));
+            folds.push((k, Some(1)));
+        } else {
+            folds.push((k, None));
+        }
+    }
+    let mut folds_active = 0usize;
+    let mut extrap_sums = [0.0f64; 2];
+    for &(k, part) in &folds {
         let mut hm = DMatrix::<f64>::zeros(np, np);
         let mut g = DVector::<f64>::zeros(np);
-        let rk = &res.residual[row0[k]..row0[k + 1]];
-        let jk = j.rows(row0[k], row0[k + 1] - row0[k]);
+        let parity = part.map(|_| block_parity(case.runs[k].t(), &layouts[k]));
+        let n_k = row0[k + 1] - row0[k];
+        // The held-out rows: the whole run, or one fold of its blocks.
+        let (rk, jk) = match (&parity, part) {
+            (Some(par), Some(keep)) => {
+                let rows: Vec<usize> = (0..n_k).filter(|i| par[*i] == keep).collect();
+                let rk: Vec<f64> = rows.iter().map(|i| res.residual[row0[k] + i]).collect();
+                let jk = DMatrix::from_fn(rows.len(), np, |i, c| j[(row0[k] + rows[i], c)]);
+                (rk, jk)
+            }
+            _ => (
+                res.residual[row0[k]..row0[k + 1]].to_vec(),
+                j.rows(row0[k], n_k).into_owned(),
+            ),
+        };
+        let rk = &rk[..];
         // H_{−k} = JᵀJ − J_kᵀJ_k + prior and g_{−k} = Jᵀr + prior gradient − J_kᵀ r_k:
         // a Newton step to the optimum of the fit without run k (exact for a
         // linear model, and right even when the joint fit stopped short of its optimum).
-        let jktjk = jk.transpose() * jk;
+        let jktjk = jk.transpose() * &jk;
         hm += &jtj - jktjk;
         for q in 0..np {
             hm[(q, q)] += prior_h[q];
@@ -1356,7 +1507,20 @@ fn loro(
         let Ok(after) = fitter.run_resid(k, &m_k) else {
             continue;
         };
-        let before = &r0[k];
+        let (before, after) = match (&parity, part) {
+            (Some(par), Some(keep)) => (masked(&r0[k], par, keep), masked(&after, par, keep)),
+            _ => (r0[k].clone(), after),
+        };
+        let before = &before;
+        // Active: the probed columns have sensitivity in the held-out rows.
+        let sens: f64 = probe_cols
+            .iter()
+            .map(|c| jk.column(*c).norm_squared())
+            .sum();
+        let sens_all: f64 = probe_cols.iter().map(|c| j.column(*c).norm_squared()).sum();
+        if probe_cols.is_empty() || sens > 1e-3 * sens_all / folds.len() as f64 {
+            folds_active += 1;
+        }
         let b_aff = sse_channels(std::slice::from_ref(before), affected);
         let a_aff = sse_channels(std::slice::from_ref(&after), affected);
         let b_all = super::signal::energy(&before.0);
@@ -1385,7 +1549,9 @@ fn loro(
         folds_robust[0] += usize::from(rb[1] < rb[0]);
         folds_robust[1] += usize::from(rb[3] < rb[2]);
         if Some(k) == extrap_run {
-            extrap = 1.0 - a_all / b_all.max(1e-300);
+            extrap_sums[0] += b_all;
+            extrap_sums[1] += a_all;
+            extrap = 1.0 - extrap_sums[1] / extrap_sums[0].max(1e-300);
         }
     }
     Loro {
@@ -1396,6 +1562,8 @@ fn loro(
         folds_improved,
         folds_improved_own,
         extrap,
+        folds_active,
+        folds: folds.len(),
     }
 }
 
@@ -1418,6 +1586,319 @@ fn param_name(h: &Hyp, col: usize) -> String {
         }
     }
     format!("param {col}")
+}
+
+/// Whether an effect is fitted and tested on a grid ([`PhaseGrid`]) instead of by Gauss–Newton
+/// and one Newton step per fold: the UEMF of a rotor near its bearing's stability limit rings
+/// the rotor–bearing mode, and its residual is a rugged function of the strength and the
+/// stroke phase (one grid step of the phase turns a 38 % reduction of az_axle into a threefold
+/// increase of ω: seed-2032 c044), so its local derivatives say nothing about the next grid
+/// point.
+fn grid_tested(id: EffectId) -> bool {
+    id == EffectId::Uemf
+}
+
+/// Strength levels of the UEMF grid: the mean negative stiffness as a fraction of k_bear.
+const GRID_STIFFNESS_RATIO: [f64; 12] = [
+    0.003, 0.0057, 0.011, 0.02, 0.038, 0.07, 0.11, 0.17, 0.26, 0.4, 0.6, 0.9,
+];
+
+/// Phases of the grid (per run, rad of the four-stroke cycle).
+const GRID_PHASES: usize = 16;
+
+/// A rugged effect on a grid: strength × per-run phase, replayed on the runs it acts on
+/// (strength 0 is the current model).
+struct PhaseGrid {
+    id: EffectId,
+    strengths: Vec<f64>,
+    phases: Vec<f64>,
+    /// Runs the effect acts on.
+    active: Vec<usize>,
+    /// `resid[a][s][p]`: run `active[a]` at strength `s` and phase `p` (None: the replay
+    /// failed).
+    resid: Vec<Vec<Vec<Option<RunResid>>>>,
+    /// Block parity of each row of each active run.
+    parity: Vec<Vec<u8>>,
+}
+
+impl PhaseGrid {
+    /// The grid of `id` on top of `model` (residuals `r0`), or None when no run carries motor
+    /// torque.
+    fn build(
+        fitter: &Fitter<'_>,
+        case: &Case,
+        model: &Model,
+        r0: &[RunResid],
+        id: EffectId,
+    ) -> Option<Self> {
+        let active: Vec<usize> = (0..case.runs.len())
+            .filter(|k| {
+                case.runs[*k]
+                    .col("T_motor")
+                    .is_some_and(|t| t.iter().any(|x| x.abs() > 1.0))
+            })
+            .collect();
+        if active.is_empty() {
+            return None;
+        }
+        // RMS motor torque where it is on, N·m.
+        let (mut e, mut n) = (0.0, 0usize);
+        for k in &active {
+            for x in case.runs[*k].col("T_motor").unwrap_or(&[]) {
+                if x.abs() > 1.0 {
+                    e += x * x;
+                    n += 1;
+                }
+            }
+        }
+        let t_rms = (e / n.max(1) as f64).sqrt().max(1.0);
+        let k_bear = case.config.vehicle.k_bear
+            * model
+                .factors
+                .iter()
+                .find(|(p, _)| *p == CalParam::KBear)
+                .map_or(1.0, |f| f.1);
+        let spec = id.params()[0];
+        let mut strengths = vec![0.0];
+        strengths.extend(
+            GRID_STIFFNESS_RATIO
+                .iter()
+                .map(|r| (r * k_bear / t_rms).clamp(spec.lo, spec.hi)),
+        );
+        let phases: Vec<f64> = (0..GRID_PHASES)
+            .map(|i| {
+                -core::f64::consts::PI
+                    + (i as f64 + 0.5) * core::f64::consts::TAU / GRID_PHASES as f64
+            })
+            .collect();
+        let n_runs = case.runs.len();
+        let (ns, np) = (strengths.len(), phases.len());
+        let jobs: Vec<(usize, usize, usize)> = (0..active.len())
+            .flat_map(|a| (1..ns).flat_map(move |s| (0..np).map(move |p| (a, s, p))))
+            .collect();
+        let out = par_runs(jobs.len(), |i| {
+            let (a, s, p) = jobs[i];
+            let mut m = model.clone();
+            m.effects.push(EffectValue {
+                id,
+                values: vec![strengths[s]],
+                per_run: vec![vec![phases[p]]; n_runs],
+            });
+            Ok(fitter.run_resid(active[a], &m).ok())
+        })
+        .ok()?;
+        let mut resid: Vec<Vec<Vec<Option<RunResid>>>> = active
+            .iter()
+            .map(|k| {
+                let mut v = vec![vec![Some(r0[*k].clone()); np]];
+                v.extend((1..ns).map(|_| vec![None; np]));
+                v
+            })
+            .collect();
+        for ((a, s, p), r) in jobs.into_iter().zip(out) {
+            resid[a][s][p] = r;
+        }
+        let parity = active
+            .iter()
+            .map(|k| block_parity(case.runs[*k].t(), &r0[*k].1))
+            .collect();
+        Some(Self {
+            id,
+            strengths,
+            phases,
+            active,
+            resid,
+            parity,
+        })
+    }
+
+    /// Squared error of grid point (a, s, p) on the rows of block parity `keep` (all: None).
+    fn sse(&self, a: usize, s: usize, p: usize, keep: Option<u8>) -> f64 {
+        match &self.resid[a][s][p] {
+            None => f64::INFINITY,
+            Some((v, _)) => v
+                .iter()
+                .zip(&self.parity[a])
+                .filter(|(_, q)| none_or(keep.as_ref(), |k| **q == *k))
+                .map(|(x, _)| x * x)
+                .sum(),
+        }
+    }
+
+    /// The best phase of active run `a` at strength `s` on the rows `keep`, and its error.
+    fn best_phase(&self, a: usize, s: usize, keep: Option<u8>) -> (usize, f64) {
+        (0..self.phases.len())
+            .map(|p| (p, self.sse(a, s, p, keep)))
+            .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b })
+    }
+
+    /// The best strength on the active runs `runs` (rows `keep` of each), phases free per run.
+    fn best_strength(&self, runs: &[usize], keep: Option<u8>) -> usize {
+        (0..self.strengths.len())
+            .map(|s| {
+                (
+                    s,
+                    runs.iter()
+                        .map(|a| self.best_phase(*a, s, keep).1)
+                        .sum::<f64>(),
+                )
+            })
+            .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b })
+            .0
+    }
+
+    /// The effect at the best grid point on all rows.
+    fn best_value(&self, n_runs: usize) -> EffectValue {
+        let all: Vec<usize> = (0..self.active.len()).collect();
+        let s = self.best_strength(&all, None);
+        let mut per_run = vec![vec![0.0]; n_runs];
+        for (a, k) in self.active.iter().enumerate() {
+            per_run[*k] = vec![self.phases[self.best_phase(a, s, None).0]];
+        }
+        EffectValue {
+            id: self.id,
+            values: vec![self.strengths[s]],
+            per_run,
+        }
+    }
+
+    /// Cross-validation on the grid, in the sums of [`loro`]: each active run is held out in
+    /// two folds of interleaved [`SPLIT_BLOCK_S`] blocks. The strength is chosen without the
+    /// held-out run (with two or more active runs) or on its other blocks (with one), the
+    /// held-out run's phase on its other blocks; the held-out blocks are then scored. Only the
+    /// runs the effect acts on are scored: the others it leaves as they are, and counting them
+    /// would make the shrink depend on how many motor-off runs a campaign has.
+    /// `extrap_run` is the fastest run of the case.
+    fn cv(&self, extrap_run: Option<usize>, r0: &[RunResid], affected: &[usize]) -> Loro {
+        let mut lo = Loro {
+            extrap: 0.0,
+            ..Loro::default()
+        };
+        let mut extrap_sums = [0.0f64; 2];
+        for (a, k) in self.active.iter().enumerate() {
+            for keep in [0u8, 1] {
+                let other = Some(1 - keep);
+                let s = if self.active.len() >= 2 {
+                    let rest: Vec<usize> = (0..self.active.len()).filter(|b| *b != a).collect();
+                    self.best_strength(&rest, None)
+                } else {
+                    self.best_strength(&[a], other)
+                };
+                let (p, _) = self.best_phase(a, s, other);
+                let Some(after) = &self.resid[a][s][p] else {
+                    continue;
+                };
+                let before = masked(&r0[*k], &self.parity[a], keep);
+                let after = masked(after, &self.parity[a], keep);
+                let (b1, a1) = (std::slice::from_ref(&before), std::slice::from_ref(&after));
+                let (b_own, a_own) = (sse_channels(b1, affected), sse_channels(a1, affected));
+                let (b_all, a_all) = (
+                    super::signal::energy(&before.0),
+                    super::signal::energy(&after.0),
+                );
+                lo.own[0] += b_own;
+                lo.own[1] += a_own;
+                lo.all[0] += b_all;
+                lo.all[1] += a_all;
+                let rb = [
+                    huber_channels(b1, affected),
+                    huber_channels(a1, affected),
+                    huber_channels(b1, &ALL_CHANNELS),
+                    huber_channels(a1, &ALL_CHANNELS),
+                ];
+                for q in 0..4 {
+                    lo.robust[q] += rb[q];
+                }
+                lo.folds_robust[0] += usize::from(rb[1] < rb[0]);
+                lo.folds_robust[1] += usize::from(rb[3] < rb[2]);
+                lo.folds_improved += usize::from(a_all < b_all);
+                lo.folds_improved_own += usize::from(a_own < b_own);
+                lo.folds += 1;
+                lo.folds_active += 1;
+                if Some(*k) == extrap_run {
+                    extrap_sums[0] += b_all;
+                    extrap_sums[1] += a_all;
+                    lo.extrap = 1.0 - extrap_sums[1] / extrap_sums[0].max(1e-300);
+                }
+            }
+        }
+        lo
+    }
+}
+
+#[cfg(test)]
+mod grid_tests {
+    use super::*;
+
+    /// One active run of eight az_axle rows in blocks of two: parity 0, 0, 1, 1, 0, 0, 1, 1.
+    fn grid(after: [[f64; 8]; 2]) -> (PhaseGrid, Vec<RunResid>) {
+        let layout: Layout = vec![(6, 8)];
+        let r0: RunResid = (vec![1.0; 8], layout.clone());
+        let resid = vec![vec![
+            vec![Some(r0.clone()), Some(r0.clone())],
+            after
+                .iter()
+                .map(|v| Some((v.to_vec(), layout.clone())))
+                .collect(),
+        ]];
+        let g = PhaseGrid {
+            id: EffectId::Uemf,
+            strengths: vec![0.0, 1e4],
+            phases: vec![0.0, 1.0],
+            active: vec![0],
+            resid,
+            parity: vec![vec![0, 0, 1, 1, 0, 0, 1, 1]],
+        };
+        (g, vec![r0])
+    }
+
+    #[test]
+    fn grid_cross_validation_credits_an_effect_that_explains_every_block() {
+        let (g, r0) = grid([[0.1; 8], [2.0; 8]]);
+        let lo = g.cv(Some(0), &r0, &[6]);
+        assert_eq!((lo.folds, lo.folds_active, lo.folds_robust[0]), (2, 2, 2));
+        assert!(
+            (lo.shrink_own() - 0.99).abs() < 1e-12,
+            "{}",
+            lo.shrink_own()
+        );
+        assert!(lo.robust_own() > 0.9);
+        // The best grid point on all rows.
+        let v = g.best_value(1);
+        assert_eq!((v.values[0], v.per_run[0][0]), (1e4, 0.0));
+    }
+
+    #[test]
+    fn grid_cross_validation_does_not_credit_a_fit_of_the_training_blocks_alone() {
+        // Phase p removes the residual of the blocks of parity p only: in sample each phase
+        // halves the error, out of sample nothing changes.
+        let mut a = [1.0; 8];
+        let mut b = [1.0; 8];
+        for (i, p) in [0u8, 0, 1, 1, 0, 0, 1, 1].iter().enumerate() {
+            if *p == 0 {
+                a[i] = 0.0;
+            } else {
+                b[i] = 0.0;
+            }
+        }
+        let (g, r0) = grid([a, b]);
+        let lo = g.cv(Some(0), &r0, &[6]);
+        assert_eq!(lo.folds_robust, [0, 0]);
+        assert!(lo.shrink_own().abs() < 1e-12, "{}", lo.shrink_own());
+    }
+
+    #[test]
+    fn the_single_active_run_is_the_one_carrying_the_columns() {
+        let layouts: Vec<Layout> = vec![vec![(6, 2)], vec![(6, 3)]];
+        // Column 0 acts in run 1 only, column 1 in both.
+        let j = DMatrix::from_row_slice(5, 2, &[0., 1., 0., 1., 2., 1., 1., 1., 0., 1.]);
+        assert_eq!(single_active_run(&j, &layouts, &[0]), Some(1));
+        assert_eq!(single_active_run(&j, &layouts, &[1]), None);
+        assert_eq!(single_active_run(&j, &layouts, &[]), None);
+        // Interleaved blocks of 0.1 s.
+        let t: Vec<f64> = (0..5).map(|i| 0.06 * i as f64).collect();
+        assert_eq!(block_parity(&t, &vec![(6, 5)]), vec![0, 0, 1, 1, 0]);
+    }
 }
 
 #[cfg(test)]

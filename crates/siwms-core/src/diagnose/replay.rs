@@ -138,6 +138,10 @@ struct Inputs<'a> {
     t: &'a [f64],
     t_cmd: &'a [f64],
     t_motor: Option<&'a [f64]>,
+    /// Rotor angle ∫ω dt of the measured wheel speed (rad, 0 at t[0]), for the effects that
+    /// need the angle coherent over the run (the UEMF's stroke sequence): the replay's own
+    /// angle drifts by the open-loop ω error of every window.
+    theta: Option<&'a [f64]>,
     t_onset: f64,
     t_drive: f64,
     drive_always: bool,
@@ -148,6 +152,12 @@ impl Inputs<'_> {
     #[inline]
     fn motor(&self, t: f64, hint: &mut usize) -> f64 {
         self.t_motor.map_or(0.0, |x| interp(self.t, x, t, hint))
+    }
+
+    /// Measured rotor angle at t (rad), or `fallback` (the state's) without one.
+    #[inline]
+    fn angle(&self, t: f64, hint: &mut usize, fallback: f64) -> f64 {
+        self.theta.map_or(fallback, |x| interp(self.t, x, t, hint))
     }
 
     #[inline]
@@ -183,12 +193,14 @@ struct ReplaySys<'p, 'r, 'a> {
 impl ReplaySys<'_, '_, '_> {
     #[inline]
     fn extra(&mut self, t: f64, y: &[f64; N]) -> ExtraForces {
-        let tm = if self.addons.uemf.is_some() {
-            self.inputs.motor(t, &mut self.hint_m)
+        if self.addons.uemf.is_some() {
+            let mut h = self.hint_m;
+            let tm = self.inputs.motor(t, &mut self.hint_m);
+            let th = self.inputs.angle(t, &mut h, y[idx::TH_MR]);
+            self.addons.forces_at(y, tm, th)
         } else {
-            0.0
-        };
-        self.addons.forces(y, tm)
+            self.addons.forces(y, 0.0)
+        }
     }
 }
 
@@ -435,6 +447,7 @@ pub fn replay_with(
         cfg.vehicle.c_sus,
         cfg.vehicle.k_bear,
         plant.bearing_sag,
+        cfg.motor.params.l_g,
     );
     let n = t.len();
     // Travelled distance ∫v dt (trapezoid) from t[0].
@@ -443,10 +456,19 @@ pub fn replay_with(
         s_m[i] = s_m[i - 1] + 0.5 * (v_m[i] + v_m[i - 1]) * (t[i] - t[i - 1]);
     }
     let ic = plant.initial_condition(v_m[0]);
+    // The measured rotor angle (trapezoid), only where an effect needs it.
+    let theta_m: Option<Vec<f64>> = addons.uemf.is_some().then(|| {
+        let mut th = vec![0.0; t.len()];
+        for i in 1..t.len() {
+            th[i] = th[i - 1] + 0.5 * (w_m[i] + w_m[i - 1]) * (t[i] - t[i - 1]);
+        }
+        th
+    });
     let inputs = Inputs {
         t,
         t_cmd,
         t_motor: run.col("T_motor"),
+        theta: theta_m.as_deref(),
         t_onset: onset_time(t, t_cmd_meas, opts.brake_on_nm),
         // Coast-down: neither drive nor brake.
         t_drive: if run.manoeuvre == Manoeuvre::CoastDown {
@@ -555,12 +577,13 @@ pub fn replay_with(
         let record = |y: &[f64; N], tq: f64, hint: &mut usize, out: &mut SimOutputs| {
             let mut dy = [0.0; N];
             let ph = inputs.phase(tq, hint);
-            let tm = if addons.uemf.is_some() {
-                inputs.motor(tq, &mut hint.clone())
+            let ex = if addons.uemf.is_some() {
+                let tm = inputs.motor(tq, &mut hint.clone());
+                let th = inputs.angle(tq, &mut hint.clone(), y[idx::TH_MR]);
+                addons.forces_at(y, tm, th)
             } else {
-                0.0
+                addons.forces(y, 0.0)
             };
-            let ex = addons.forces(y, tm);
             let s = plant.evaluate_extra(ph, tq, y, &[0.0; crate::srm::N_PHASES], &ex, &mut dy);
             let vals = super::sensors::plant_outputs(y, &dy, &s);
             for (c, v) in out.ch.iter_mut().zip(vals) {

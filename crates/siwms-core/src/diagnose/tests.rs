@@ -790,3 +790,110 @@ fn a_heavier_rotor_is_a_nominal_parameter_not_an_effect() {
         );
     }
 }
+
+/// Seed-2030 benchmark case c033 (a development case): the full SRM UEMF at 1.07 × the paper's
+/// force on the one motor-on run of five, 1.6× the az_axle noise.
+const UEMF_CASE: &str = r#"name = "uemf 1.07"
+seed = 1457157719
+sample_rate_hz = 1000.0
+truth_dt = 1e-5
+t_cruise = 0.3
+
+[perturb]
+c_sus = 1.030470175673066
+k_sus = 0.9943932278820323
+m_s = 0.9598006516777366
+mu_scale = 0.9752365574093459
+
+[sensors]
+v_vehicle = { noise_rms = 0.005247528774112215 }
+omega_wheel = { noise_rms = 0.04501058145770229 }
+az_body = { noise_rms = 0.028729128219666663, bandwidth_hz = 200.0 }
+ax_body = { noise_rms = 0.022648953990895646, bandwidth_hz = 200.0 }
+Fz_tire = { noise_rms = 6.916755166541597 }
+z_susp = { noise_rms = 0.00012385610206043675 }
+az_axle = { noise_rms = 0.0631263474712757, bandwidth_hz = 400.0 }
+
+[effects]
+uemf = { scale = 1.065181639550003 }
+
+[[run]]
+id = "r0_b48_B_cement"
+manoeuvre = "abs_braking"
+v0_kmh = 48.3
+surface = "dry_cement"
+road_class = "B"
+road_seed = 1048408893
+motor_on = false
+duration_s = 1.0
+noise_seed = 0
+
+[[run]]
+id = "r1_b48_B_cement"
+manoeuvre = "abs_braking"
+v0_kmh = 48.3
+surface = "dry_cement"
+road_class = "B"
+road_seed = 1048408893
+motor_on = false
+duration_s = 1.0
+noise_seed = 1
+
+[[run]]
+id = "r2_c43_B"
+manoeuvre = "constant_speed"
+v0_kmh = 42.5
+surface = "wet_asphalt"
+road_class = "B"
+road_seed = 525894643
+motor_on = false
+duration_s = 1.0
+noise_seed = 0
+
+[[run]]
+id = "r3_d43_C"
+manoeuvre = "coast_down"
+v0_kmh = 43.0
+surface = "wet_asphalt"
+road_class = "C"
+road_seed = 1393854956
+motor_on = false
+duration_s = 1.0
+noise_seed = 0
+
+[[run]]
+id = "r4_b48_B_dry_m"
+manoeuvre = "abs_braking"
+v0_kmh = 47.5
+surface = "dry_asphalt"
+road_class = "B"
+road_seed = 1101785886
+motor_on = true
+duration_s = 1.0
+noise_seed = 0
+"#;
+
+#[test]
+fn a_uemf_on_the_one_motor_on_run_is_named_with_its_stiffness() {
+    // Before the stroke-resolved form and the grid's block cross-validation this case was
+    // `unexplained`: the torque-proportional stiffness removed 1 % of the residual, and the
+    // only motor-on run, left out whole, said nothing about k_u.
+    let (case, _) = case_from(UEMF_CASE);
+    let d = diagnose(&case, &DiagnoseOptions::default()).unwrap();
+    print_report(&d.report);
+    assert_eq!(d.report.status, "effect");
+    let e = &d.report.effects[0];
+    assert_eq!(e.id, "uemf", "{:?}", d.report.effects);
+    // The truth's mean small-eccentricity stiffness is scale·δ/l_g² per N·m of torque
+    // (Eq. 8 averaged over the stroke sequence): 1.065 × 31 250.
+    let k_true = 1.065 * 0.02 / (0.8e-3f64 * 0.8e-3);
+    let k = e.params["k_u"];
+    assert!((k / k_true - 1.0).abs() < 0.3, "k_u {k} against {k_true}");
+    assert!(e.heldout_shrink >= 0.15, "{:?}", e.evidence);
+    assert_eq!(e.evidence["folds_active"], 2.0);
+    // The same case without the UEMF names nothing.
+    let null = UEMF_CASE.replace("uemf = { scale = 1.065181639550003 }", "");
+    let (case0, _) = case_from(&null);
+    let d0 = diagnose(&case0, &DiagnoseOptions::default()).unwrap();
+    assert!(d0.report.effects.is_empty(), "{:?}", d0.report.effects);
+}

@@ -23,7 +23,7 @@
 //! | `static_eccentricity { m_e_kgm, second_harmonic, phase_rad }` | rotating force m_e ω² on the rotor (x, z) plus a 2× out-of-round term | 1× rotating force |
 //! | `road_enveloping { length_m }` | the plant rolls on the road smoothed by a Hann (cos²) window of total length L; the case's road file stays raw | zero-phase first-order smoothing |
 //! | `wheel_speed_quantization { teeth, latency_s }` | tone-ring period measurement from interpolated tooth edges of θ_mr, held between edges, published `latency_s` late | mean of ω over the last tooth period before each sample |
-//! | `uemf { scale }` | the full SRM UEMF (Eqs 8–10, torque and eccentricity nonlinear) × scale on motor_on runs; **without it the reality has no UEMF** | linear negative stiffness ∝ motor torque |
+//! | `uemf { scale }` | the full SRM UEMF (Eqs 8–10, torque and eccentricity nonlinear) × scale on motor_on runs; **without it the reality has no UEMF** | one phase at a time carries the measured torque (stroke sequence of the measured rotor angle, a phase per run), Eq. 8 gap law |
 //! | `progressive_spring { k3_n_per_m3 }` | extra F_sus = k3 δ³ from the static deflection | none (out of library: "unexplained") |
 //! | `brake_torque_ripple { amplitude, order }` | applied caliper torque × (1 + a sin(order θ_mr)) | none (out of library: "unexplained") |
 //!
