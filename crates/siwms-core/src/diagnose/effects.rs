@@ -470,9 +470,8 @@ pub struct PlantAddons {
     pub clearance: Option<BearingContact>,
     /// Imbalance m·e (kg·m) and phase (rad).
     pub imbalance: Option<(f64, f64)>,
-    /// UEMF negative stiffness per N·m of motor torque, N/m/(N·m), with the static bearing sag
-    /// and the cap on the negative stiffness (0.9 k_bear: beyond it the rotor would touch the
-    /// stator, which the replay cannot represent).
+    /// The stroke-resolved UEMF (its stiffness per N·m of motor torque, the static bearing sag,
+    /// the cap on the negative stiffness, the stroke phase and the air gap).
     pub uemf: Option<UemfForm>,
     /// Nominal c_sus (for the asymmetry), N·s/m.
     pub c_sus: f64,
