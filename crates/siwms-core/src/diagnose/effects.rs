@@ -157,16 +157,18 @@ const P_BEARING_CLEARANCE: [ParamSpec; 2] = [
     pspec("clearance_m", "m", 2e-6, 1e-3, Scale::Log),
     pspec("softness", "-", 0.02, 3.0, Scale::Log),
 ];
+/// A phase per run (rad): the wheel's angle at t = 0 is unknown.
+const PHASE_PER_RUN: ParamSpec = ParamSpec {
+    name: "phase_rad",
+    unit: "rad",
+    lo: -core::f64::consts::PI,
+    hi: core::f64::consts::PI,
+    scale: Scale::Linear,
+    per_run: true,
+};
 const P_STATIC_ECCENTRICITY: [ParamSpec; 2] = [
     pspec("m_e_kgm", "kg·m", 1e-5, 0.1, Scale::Log),
-    ParamSpec {
-        name: "phase_rad",
-        unit: "rad",
-        lo: -core::f64::consts::PI,
-        hi: core::f64::consts::PI,
-        scale: Scale::Linear,
-        per_run: true,
-    },
+    PHASE_PER_RUN,
 ];
 const P_ROAD_ENVELOPING: [ParamSpec; 1] = [pspec("length_m", "m", 0.01, 0.6, Scale::Log)];
 const P_WHEEL_SPEED_QUANTIZATION: [ParamSpec; 2] = [
@@ -176,14 +178,7 @@ const P_WHEEL_SPEED_QUANTIZATION: [ParamSpec; 2] = [
 const P_ACCEL_LOWPASS: [ParamSpec; 1] = [pspec("fc_hz", "Hz", 1.0, 400.0, Scale::Log)];
 const P_UEMF: [ParamSpec; 2] = [
     pspec("k_u", "N/m per N·m", 10.0, 3e6, Scale::Log),
-    ParamSpec {
-        name: "phase_rad",
-        unit: "rad",
-        lo: -core::f64::consts::PI,
-        hi: core::f64::consts::PI,
-        scale: Scale::Linear,
-        per_run: true,
-    },
+    PHASE_PER_RUN,
 ];
 
 use EffectId::*;
@@ -701,31 +696,19 @@ pub const STROKES_PER_REV: f64 = 24.0;
 /// axes β = 0°, 135°, 90°, 45° come in that order, 15° apart, as the rotor turns).
 const STROKE_COS2: [f64; 4] = [1.0, 0.5, 0.0, 0.5];
 
-/// Fraction of a stroke over which the conduction passes from one phase to the next.
-pub const STROKE_OVERLAP: f64 = 1.0;
-
 /// Vertical weight cos²β of the phase that conducts at rotor angle `theta` (rad) with the
-/// per-run offset `phase` (rad of the 60° four-stroke cycle), linear between neighbouring
-/// strokes over [`STROKE_OVERLAP`]; the longitudinal weight is 1 minus it.
+/// per-run offset `phase` (rad of the 60° four-stroke cycle): [`STROKE_COS2`] at the stroke
+/// centres, handed over linearly between them (a triangle wave of the cycle); the longitudinal
+/// weight is 1 minus it.
 #[inline]
 pub fn stroke_weight(theta: f64, phase: f64) -> f64 {
-    let u = (theta * STROKES_PER_REV + phase * 4.0) / core::f64::consts::TAU;
+    // Position in strokes from the first stroke's centre, modulo the four-stroke cycle.
+    let u = (theta * STROKES_PER_REV + phase * 4.0) / core::f64::consts::TAU - 0.5;
     let u = u - 4.0 * (u / 4.0).floor();
     let m = u.floor();
-    let frac = u - m;
     let i = (m as usize) % 4;
-    let h = 0.5 * STROKE_OVERLAP;
-    if frac < h {
-        let prev = STROKE_COS2[(i + 3) % 4];
-        let a = 0.5 + frac / STROKE_OVERLAP;
-        prev + (STROKE_COS2[i] - prev) * a
-    } else if frac > 1.0 - h {
-        let next = STROKE_COS2[(i + 1) % 4];
-        let a = (frac - (1.0 - h)) / STROKE_OVERLAP;
-        STROKE_COS2[i] + (next - STROKE_COS2[i]) * a
-    } else {
-        STROKE_COS2[i]
-    }
+    let a = STROKE_COS2[i];
+    a + (STROKE_COS2[(i + 1) % 4] - a) * (u - m)
 }
 
 /// Brake-lag input stage: the applied torque is the command delayed by `dead` and passed

@@ -1307,6 +1307,37 @@ struct Loro {
 }
 
 impl Loro {
+    /// Adds one held-out fold, its residual `before` and `after` the effect (rows outside the
+    /// fold zeroed), on the `affected` channels and on all. Returns the fold's all-channel
+    /// squared errors (before, after).
+    fn add_fold(&mut self, before: &RunResid, after: &RunResid, affected: &[usize]) -> (f64, f64) {
+        let (b1, a1) = (std::slice::from_ref(before), std::slice::from_ref(after));
+        let (b_own, a_own) = (sse_channels(b1, affected), sse_channels(a1, affected));
+        let (b_all, a_all) = (
+            super::signal::energy(&before.0),
+            super::signal::energy(&after.0),
+        );
+        self.own[0] += b_own;
+        self.own[1] += a_own;
+        self.all[0] += b_all;
+        self.all[1] += a_all;
+        let rb = [
+            huber_channels(b1, affected),
+            huber_channels(a1, affected),
+            huber_channels(b1, &ALL_CHANNELS),
+            huber_channels(a1, &ALL_CHANNELS),
+        ];
+        for q in 0..4 {
+            self.robust[q] += rb[q];
+        }
+        self.folds_robust[0] += usize::from(rb[1] < rb[0]);
+        self.folds_robust[1] += usize::from(rb[3] < rb[2]);
+        self.folds_improved += usize::from(a_all < b_all);
+        self.folds_improved_own += usize::from(a_own < b_own);
+        self.folds += 1;
+        (b_all, a_all)
+    }
+
     fn shrink_own(&self) -> f64 {
         1.0 - self.own[1] / self.own[0].max(1e-300)
     }
@@ -1419,15 +1450,10 @@ fn loro(
         .iter()
         .map(|s| 1.0 / (s.prior_sigma * s.prior_sigma))
         .collect();
-    let (mut ho_before, mut ho_after) = (0.0, 0.0);
-    let (mut ho_before_all, mut ho_after_all) = (0.0, 0.0);
-    // The same in the Huber loss, for the acceptance: [own before, own after, all
-    // before, all after].
-    let mut robust = [0.0f64; 4];
-    let mut folds_robust = [0usize; 2];
-    let mut folds_improved = 0usize;
-    let mut folds_improved_own = 0usize;
-    let mut extrap = f64::NAN;
+    let mut lo = Loro {
+        extrap: f64::NAN,
+        ..Loro::default()
+    };
     let extrap_run = fastest_run(case);
     let jtj = j.transpose() * j;
     let mut g_full = j.transpose() * DVector::from_column_slice(&res.residual);
@@ -1446,7 +1472,6 @@ fn loro(
             folds.push((k, None));
         }
     }
-    let mut folds_active = 0usize;
     let mut extrap_sums = [0.0f64; 2];
     for &(k, part) in &folds {
         let mut hm = DMatrix::<f64>::zeros(np, np);
@@ -1511,7 +1536,6 @@ fn loro(
             (Some(par), Some(keep)) => (masked(&r0[k], par, keep), masked(&after, par, keep)),
             _ => (r0[k].clone(), after),
         };
-        let before = &before;
         // Active: the probed columns have sensitivity in the held-out rows.
         let sens: f64 = probe_cols
             .iter()
@@ -1519,52 +1543,16 @@ fn loro(
             .sum();
         let sens_all: f64 = probe_cols.iter().map(|c| j.column(*c).norm_squared()).sum();
         if probe_cols.is_empty() || sens > 1e-3 * sens_all / folds.len() as f64 {
-            folds_active += 1;
+            lo.folds_active += 1;
         }
-        let b_aff = sse_channels(std::slice::from_ref(before), affected);
-        let a_aff = sse_channels(std::slice::from_ref(&after), affected);
-        let b_all = super::signal::energy(&before.0);
-        let a_all = super::signal::energy(&after.0);
-        ho_before += b_aff;
-        ho_after += a_aff;
-        ho_before_all += b_all;
-        ho_after_all += a_all;
-        if a_all < b_all {
-            folds_improved += 1;
-        }
-        if a_aff < b_aff {
-            folds_improved_own += 1;
-        }
-        let one_b = std::slice::from_ref(before);
-        let one_a = std::slice::from_ref(&after);
-        let rb = [
-            huber_channels(one_b, affected),
-            huber_channels(one_a, affected),
-            huber_channels(one_b, &ALL_CHANNELS),
-            huber_channels(one_a, &ALL_CHANNELS),
-        ];
-        for q in 0..4 {
-            robust[q] += rb[q];
-        }
-        folds_robust[0] += usize::from(rb[1] < rb[0]);
-        folds_robust[1] += usize::from(rb[3] < rb[2]);
+        let (b_all, a_all) = lo.add_fold(&before, &after, affected);
         if Some(k) == extrap_run {
             extrap_sums[0] += b_all;
             extrap_sums[1] += a_all;
-            extrap = 1.0 - extrap_sums[1] / extrap_sums[0].max(1e-300);
+            lo.extrap = 1.0 - extrap_sums[1] / extrap_sums[0].max(1e-300);
         }
     }
-    Loro {
-        own: [ho_before, ho_after],
-        all: [ho_before_all, ho_after_all],
-        robust,
-        folds_robust,
-        folds_improved,
-        folds_improved_own,
-        extrap,
-        folds_active,
-        folds: folds.len(),
-    }
+    lo
 }
 
 fn param_name(h: &Hyp, col: usize) -> String {
@@ -1790,30 +1778,7 @@ impl PhaseGrid {
                 };
                 let before = masked(&r0[*k], &self.parity[a], keep);
                 let after = masked(after, &self.parity[a], keep);
-                let (b1, a1) = (std::slice::from_ref(&before), std::slice::from_ref(&after));
-                let (b_own, a_own) = (sse_channels(b1, affected), sse_channels(a1, affected));
-                let (b_all, a_all) = (
-                    super::signal::energy(&before.0),
-                    super::signal::energy(&after.0),
-                );
-                lo.own[0] += b_own;
-                lo.own[1] += a_own;
-                lo.all[0] += b_all;
-                lo.all[1] += a_all;
-                let rb = [
-                    huber_channels(b1, affected),
-                    huber_channels(a1, affected),
-                    huber_channels(b1, &ALL_CHANNELS),
-                    huber_channels(a1, &ALL_CHANNELS),
-                ];
-                for q in 0..4 {
-                    lo.robust[q] += rb[q];
-                }
-                lo.folds_robust[0] += usize::from(rb[1] < rb[0]);
-                lo.folds_robust[1] += usize::from(rb[3] < rb[2]);
-                lo.folds_improved += usize::from(a_all < b_all);
-                lo.folds_improved_own += usize::from(a_own < b_own);
-                lo.folds += 1;
+                let (b_all, a_all) = lo.add_fold(&before, &after, affected);
                 lo.folds_active += 1;
                 if Some(*k) == extrap_run {
                     extrap_sums[0] += b_all;

@@ -194,9 +194,9 @@ impl ReplaySys<'_, '_, '_> {
     #[inline]
     fn extra(&mut self, t: f64, y: &[f64; N]) -> ExtraForces {
         if self.addons.uemf.is_some() {
-            let mut h = self.hint_m;
+            // Both on the sample grid: one hint serves the two lookups at the same t.
             let tm = self.inputs.motor(t, &mut self.hint_m);
-            let th = self.inputs.angle(t, &mut h, y[idx::TH_MR]);
+            let th = self.inputs.angle(t, &mut self.hint_m, y[idx::TH_MR]);
             self.addons.forces_at(y, tm, th)
         } else {
             self.addons.forces(y, 0.0)
@@ -578,8 +578,9 @@ pub fn replay_with(
             let mut dy = [0.0; N];
             let ph = inputs.phase(tq, hint);
             let ex = if addons.uemf.is_some() {
-                let tm = inputs.motor(tq, &mut hint.clone());
-                let th = inputs.angle(tq, &mut hint.clone(), y[idx::TH_MR]);
+                let mut h = *hint;
+                let tm = inputs.motor(tq, &mut h);
+                let th = inputs.angle(tq, &mut h, y[idx::TH_MR]);
                 addons.forces_at(y, tm, th)
             } else {
                 addons.forces(y, 0.0)
