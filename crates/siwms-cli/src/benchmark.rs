@@ -71,9 +71,26 @@ pub struct DiagnosisBenchArgs {
     /// runs: checks the pipeline end to end, not the accuracy.
     #[arg(long)]
     smoke: bool,
+    /// How the cases give their ISO roads: `file` (a road file over distance), `road_z` (a
+    /// `road_z` column measured in time, the declared road only its class), or `mixed`
+    /// (every second case `road_z`). The case draws do not depend on it.
+    #[arg(long, value_enum, default_value_t = Roads::File)]
+    roads: Roads,
     /// Test hook: alter one key file after the diagnoses (the verification must fail).
     #[arg(long, hide = true)]
     test_tamper_key: bool,
+}
+
+/// `--roads` of `benchmark diagnosis`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Roads {
+    /// Road files over distance.
+    File,
+    /// `road_z` columns measured in time.
+    #[value(name = "road_z")]
+    RoadZ,
+    /// Every second case (odd ids) with `road_z`.
+    Mixed,
 }
 
 /// Runs `siwms-cli benchmark ...`.
@@ -423,11 +440,21 @@ fn diagnosis(a: DiagnosisBenchArgs) -> Result<()> {
         (false, Some(0)) => bail!("--cases must be at least 1"),
         (false, c) => c.unwrap_or(DEFAULT_CASES),
     };
-    let designs = if a.smoke {
+    let mut designs = if a.smoke {
         design::smoke_design(n)
     } else {
         design::design(n, a.seed)
     };
+    for (k, d) in designs.iter_mut().enumerate() {
+        let rz = match a.roads {
+            Roads::File => false,
+            Roads::RoadZ => true,
+            Roads::Mixed => k % 2 == 1,
+        };
+        if rz {
+            d.road_output = "road_z".into();
+        }
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads.unwrap_or(0))
         .build()
@@ -440,6 +467,11 @@ fn diagnosis(a: DiagnosisBenchArgs) -> Result<()> {
         "cases": n,
         "seed": a.seed,
         "smoke": a.smoke,
+        "roads": match a.roads {
+            Roads::File => "file",
+            Roads::RoadZ => "road_z",
+            Roads::Mixed => "mixed",
+        },
         "threads": pool.current_num_threads(),
         "version": env!("CARGO_PKG_VERSION"),
     });

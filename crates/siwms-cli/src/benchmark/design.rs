@@ -249,6 +249,14 @@ pub struct CaseDesign {
     pub truth_dt: f64,
     /// Cruise recorded before the brake onset, s.
     pub t_cruise: f64,
+    /// How the case gives its ISO roads (`road_output` of the generator: `file`, `road_z` or
+    /// `class`); not drawn from the seed, set by `--roads`.
+    #[serde(default = "default_road_output")]
+    pub road_output: String,
+}
+
+fn default_road_output() -> String {
+    "file".into()
 }
 
 struct Rng(SplitMix64);
@@ -511,6 +519,7 @@ pub fn design(n: usize, seed: u64) -> Vec<CaseDesign> {
                 noise_seed: rng.seed(),
                 truth_dt: 1e-5,
                 t_cruise: 0.3,
+                road_output: default_road_output(),
             }
         })
         .collect()
@@ -589,6 +598,7 @@ pub fn smoke_design(n: usize) -> Vec<CaseDesign> {
                 noise_seed: 11 + k as u64,
                 truth_dt: 1e-5,
                 t_cruise: 0.3,
+                road_output: default_road_output(),
             }
         })
         .collect()
@@ -652,6 +662,9 @@ impl CaseDesign {
             let _ = writeln!(s, "motor_on = {}", r.motor_on);
             let _ = writeln!(s, "duration_s = {:?}", r.duration_s);
             let _ = writeln!(s, "noise_seed = {}", r.noise_seed);
+            if self.road_output != "file" {
+                let _ = writeln!(s, "road_output = {:?}", self.road_output);
+            }
         }
         s
     }

@@ -642,6 +642,269 @@ pub(crate) struct Analysed {
     pub summary: RunSummary,
 }
 
+/// The case as the diagnosis replays it (None: `case` itself) and its nominal stage: roads
+/// measured in time laid over the contact point's travel ([`align_time_roads`]); the initial
+/// states of runs without a road history estimated at the nominal model, the calibration run
+/// on them, then the initial states estimated again at the calibrated factors (a mismatched
+/// nominal model biases the first estimate; the calibration itself moves by far less than its
+/// σ when re-run, so it is not repeated).
+fn prepare(case: &Case, opts: &DiagnoseOptions) -> Result<(Option<Case>, NominalStage)> {
+    let aligned = align_time_roads(case, opts)?;
+    let c1 = aligned.as_ref().unwrap_or(case);
+    let settled = settle_initial_states(c1, &[], opts)?;
+    let Some(c2) = settled else {
+        let stage = nominal_stage(c1, opts)?;
+        return Ok((aligned, stage));
+    };
+    let stage = nominal_stage(&c2, opts)?;
+    let c3 = settle_initial_states(&c2, &stage.2, opts)?.unwrap_or(c2);
+    Ok((Some(c3), stage))
+}
+
+/// Passes of [`align_time_roads`] (the contact point's lag barely depends on the road, so
+/// the second pass moves the profile by well under its grid).
+const ALIGN_PASSES: usize = 2;
+
+/// A copy of `case` whose roads measured in time (`road_z`, [`RunData::road_in_time`]) are
+/// laid over the travel of the model's contact point instead of the body's; None when no run
+/// has one.
+///
+/// `road_z` is the elevation under the contact point at each sample, and the model looks its
+/// road up at the tyre ring's position x_t. The replay aligns the *body* with ∫v_vehicle dt,
+/// and under braking the ring sits behind the body on the hub and suspension compliance
+/// (15 cm at 0.8 g with Table 2), so a profile laid over ∫v dt would be met 15 cm late. Each
+/// pass replays the run with the nominal model, takes its lag x_s − x_t as a line in the
+/// measured deceleration ([`lag_from_deceleration`]) and lays the column over ∫v dt − lag.
+/// What remains is the lag's error (a calibration factor changes it by a few per cent,
+/// millimetres).
+pub fn align_time_roads(case: &Case, opts: &DiagnoseOptions) -> Result<Option<Case>> {
+    if !case.runs.iter().any(|r| r.road_in_time) {
+        return Ok(None);
+    }
+    let mut out = case.clone();
+    for run in out.runs.iter_mut().filter(|r| r.road_in_time) {
+        let (Some(v), Some(z)) = (run.col("v_vehicle"), run.col("road_z")) else {
+            continue;
+        };
+        let t = run.t();
+        let mut body = vec![v[0].max(0.0) * t[0].max(0.0); t.len()];
+        for i in 1..t.len() {
+            body[i] = body[i - 1] + 0.5 * (v[i] + v[i - 1]) * (t[i] - t[i - 1]);
+        }
+        let z = z.to_vec();
+        let ax = run
+            .col("ax_body")
+            .map(|a| moving_mean(a, LAG_SMOOTH_SAMPLES));
+        for _ in 0..ALIGN_PASSES {
+            let sim = replay::replay(&case.config, run, &[], &opts.replay)?;
+            let lag = match &ax {
+                Some(a) => lag_from_deceleration(&sim.contact_lag, a),
+                None => sim.contact_lag.clone(),
+            };
+            let x: Vec<f64> = body.iter().zip(&lag).map(|(b, l)| b - l).collect();
+            if let Some((xs, zs)) = reader::road_over_travel(&x, &z) {
+                if let RunRoad::Measured { x, z, .. } = &mut run.road {
+                    *x = xs;
+                    *z = zs;
+                }
+            }
+        }
+    }
+    Ok(Some(out))
+}
+
+/// Half-width of the moving mean of ax_body for [`lag_from_deceleration`], samples.
+const LAG_SMOOTH_SAMPLES: usize = 5;
+
+/// Centred moving mean of `x` over ± `half` samples (shortened at the ends).
+fn moving_mean(x: &[f64], half: usize) -> Vec<f64> {
+    let n = x.len();
+    let mut c = vec![0.0; n + 1];
+    for i in 0..n {
+        c[i + 1] = c[i] + x[i];
+    }
+    (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(half), (i + half + 1).min(n));
+            (c[b] - c[a]) / (b - a) as f64
+        })
+        .collect()
+}
+
+/// The contact point's lag behind the body as the line c0 + c1·a_x through the replay's lag
+/// against the measured (smoothed) body deceleration, fitted robustly (least squares, then
+/// again without the samples beyond 3 × the median absolute residual).
+///
+/// The lag is the hub and suspension compliance under the longitudinal force, nearly
+/// proportional to the body's deceleration. Taken sample by sample from one replay it also
+/// carries that replay's accidents: a window whose open-loop wheel locked moves its lag by
+/// centimetres for 0.2 s, and the road would be laid there for every later replay, which
+/// does not lock (seen: two repeats of one stop, identical but for the noise, one of them
+/// 50× the noise in the wheel-hop band at low speed). The line keeps the lag the model has
+/// when it follows the measurement.
+fn lag_from_deceleration(lag: &[f64], ax: &[f64]) -> Vec<f64> {
+    let n = lag.len().min(ax.len());
+    let fit = |keep: &dyn Fn(usize) -> bool| -> Option<(f64, f64)> {
+        let (mut s1, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for i in (0..n).filter(|&i| keep(i)) {
+            s1 += 1.0;
+            sx += ax[i];
+            sy += lag[i];
+            sxx += ax[i] * ax[i];
+            sxy += ax[i] * lag[i];
+        }
+        let d = s1 * sxx - sx * sx;
+        (s1 >= 10.0 && d > 1e-12 * s1 * s1).then(|| {
+            let c1 = (s1 * sxy - sx * sy) / d;
+            ((sy - c1 * sx) / s1, c1)
+        })
+    };
+    let Some((c0, c1)) = fit(&|_| true) else {
+        return lag.to_vec();
+    };
+    let mut dev: Vec<f64> = (0..n).map(|i| (lag[i] - c0 - c1 * ax[i]).abs()).collect();
+    let mut sorted = dev.clone();
+    sorted.sort_by(f64::total_cmp);
+    let mad = sorted[n / 2].max(1e-6);
+    for d in dev.iter_mut() {
+        *d /= mad;
+    }
+    let (c0, c1) = fit(&|i| dev[i] <= 3.0).unwrap_or((c0, c1));
+    (0..lag.len())
+        .map(|i| c0 + c1 * ax.get(i).copied().unwrap_or(0.0))
+        .collect()
+}
+
+/// Shortest road history behind x = 0 that lets the pre-roll settle the body, s of travel at
+/// the initial speed (about two time constants 1/(ζ ω_b) of the body mode with Table 2).
+pub const SETTLED_HISTORY_S: f64 = 0.4;
+
+/// Shortest span of the initial-state fit of [`settle_initial_states`], s.
+pub const SETTLE_FIT_MIN_S: f64 = 0.5;
+/// How far into the braking the initial-state fit reaches, s.
+pub const SETTLE_FIT_AFTER_ONSET_S: f64 = 0.2;
+
+/// Unit perturbations of the initial vertical state for [`settle_initial_states`], in the
+/// order of [`RunData::body_ic`] (positions m, velocities m/s).
+const BODY_IC_UNIT: [f64; 8] = [1e-3, 1e-2, 1e-4, 1e-2, 1e-5, 1e-3, 1e-6, 1e-3];
+
+/// A copy of `case` with the initial vertical state estimated for every run whose road
+/// starts too close behind the contact point for the pre-roll to settle the suspension
+/// ([`SETTLED_HISTORY_S`]): a road measured in time (`road_z`), or a road file that begins at
+/// x ≈ 0. None when no run needs it.
+///
+/// Started from static equilibrium, the replay's body rings at its own mode for about a
+/// second, its wheel at the wheel hop for 50–100 ms, ring and rotor at the tyre-belt and
+/// bearing modes for a few tens of ms, where the vehicle had been moving over the road before
+/// t = 0: transients the size of the road response itself, which no effect or parameter
+/// explains. The modes are nearly linear about the static state, so their free responses are
+/// sums of the responses to unit offsets of the position and velocity of four coordinates
+/// ([`RunData::body_ic`]). Each pass replays the run at the current estimate and at the
+/// eight unit offsets (the model of `case` with the calibration
+/// `factors`, no effect), and fits the eight coefficients by least squares on the vertical
+/// channels (az_body, z_susp with its mean removed, Fz_tire, az_axle, each over its noise
+/// floor) from t = 0 to [`SETTLE_FIT_AFTER_ONSET_S`] after the brake onset (at least
+/// [`SETTLE_FIT_MIN_S`]). Two passes.
+pub fn settle_initial_states(
+    case: &Case,
+    factors: &[(CalParam, f64)],
+    opts: &DiagnoseOptions,
+) -> Result<Option<Case>> {
+    let needs = |run: &RunData| {
+        let history = match &run.road {
+            RunRoad::Measured { x, .. } => -x.first().copied().unwrap_or(0.0),
+            _ => return false,
+        };
+        history < SETTLED_HISTORY_S * run.v0_mps.max(0.1)
+    };
+    if !case.runs.iter().any(needs) {
+        return Ok(None);
+    }
+    let chans: Vec<(usize, &str, f64)> = VERTICAL
+        .iter()
+        .filter_map(|c| {
+            let k = sensors::output_index(c)?;
+            let f = noise_floor(case, c)?;
+            (f.rms > 0.0).then_some((k, *c, f.rms))
+        })
+        .collect();
+    let ics = map_runs(&case.runs, |run| {
+        if needs(run) {
+            settle_run(case, run, factors, &chans, opts)
+        } else {
+            Ok(run.body_ic)
+        }
+    })?;
+    let mut out = case.clone();
+    for (run, ic) in out.runs.iter_mut().zip(ics) {
+        run.body_ic = ic;
+    }
+    Ok(Some(out))
+}
+
+/// One run of [`settle_initial_states`]: its estimated [`RunData::body_ic`].
+fn settle_run(
+    case: &Case,
+    run: &RunData,
+    factors: &[(CalParam, f64)],
+    chans: &[(usize, &str, f64)],
+    opts: &DiagnoseOptions,
+) -> Result<[f64; 8]> {
+    const K: usize = BODY_IC_UNIT.len();
+    let mut run = run.clone();
+    // The fit's span: up to SETTLE_FIT_AFTER_ONSET_S into the braking (its load transfer
+    // and slip cycling make the free responses no longer add up), at least
+    // SETTLE_FIT_MIN_S.
+    let t = run.t();
+    let t_onset = replay::onset_time(
+        t,
+        run.col("T_brake_cmd").unwrap_or(&[]),
+        opts.replay.brake_on_nm,
+    );
+    let t_fit = (t[0] + SETTLE_FIT_MIN_S).max(t_onset + SETTLE_FIT_AFTER_ONSET_S);
+    let n_fit = t.partition_point(|x| *x <= t_fit);
+    for _ in 0..2 {
+        let base = replay::replay(&case.config, &run, factors, &opts.replay)?;
+        let mut basis = Vec::with_capacity(K);
+        for (k, unit) in BODY_IC_UNIT.iter().enumerate() {
+            let mut r = run.clone();
+            r.body_ic[k] += unit;
+            basis.push(replay::replay(&case.config, &r, factors, &opts.replay)?);
+        }
+        // Normal equations of min Σ_ch Σ_i ((m − s0 − Σ_j a_j (s_j − s0))/σ)².
+        let mut a = nalgebra::SMatrix::<f64, K, K>::zeros();
+        let mut g = nalgebra::SVector::<f64, K>::zeros();
+        for &(k, name, sigma) in chans {
+            let Some(m) = run.col(name) else { continue };
+            let c = |v: &[f64]| if name == "z_susp" { mean(v) } else { 0.0 };
+            let (cm, c0) = (c(m), c(&base.ch[k]));
+            let cb: [f64; K] = core::array::from_fn(|j| c(&basis[j].ch[k]));
+            for i in 0..m.len().min(base.ch[k].len()).min(n_fit) {
+                let s0 = base.ch[k][i] - c0;
+                let r = (m[i] - cm - s0) / sigma;
+                let b: [f64; K] =
+                    core::array::from_fn(|j| (basis[j].ch[k][i] - cb[j] - s0) / sigma);
+                for p in 0..K {
+                    g[p] += b[p] * r;
+                    for q in 0..K {
+                        a[(p, q)] += b[p] * b[q];
+                    }
+                }
+            }
+        }
+        let Some(step) = a.cholesky().map(|ch| ch.solve(&g)) else {
+            break;
+        };
+        if !step.iter().all(|x| x.is_finite()) {
+            break;
+        }
+        for k in 0..K {
+            run.body_ic[k] += step[k] * BODY_IC_UNIT[k];
+        }
+    }
+    Ok(run.body_ic)
+}
+
 /// `run` with its T_brake_cmd and T_motor delayed by `delay` s (linear interpolation).
 fn shift_command(run: &RunData, delay: f64) -> RunData {
     let mut r = run.clone();
@@ -1535,8 +1798,10 @@ fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) 
 /// Runs the whole diagnosis of a case: where the gap lies, which effect causes it, how far it
 /// shrinks.
 pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
-    // 1. Noise floors and the nominal calibration.
-    let (floors, cal, factors) = nominal_stage(case, opts)?;
+    // 1. Noise floors and the nominal calibration (on the case with its roads measured in
+    // time laid over the contact point's travel and its unsettled initial states estimated).
+    let (prepared, (floors, cal, factors)) = prepare(case, opts)?;
+    let case = prepared.as_ref().unwrap_or(case);
     let mut calibration = CalibrationReport::default();
     if let Some((r, training, shift)) = &cal {
         for (k, p) in opts.calibrate.iter().enumerate() {
@@ -1669,7 +1934,8 @@ pub fn oracle(
     ids: &[effects::EffectId],
     opts: &DiagnoseOptions,
 ) -> Result<Vec<EffectEntry>> {
-    let (floors, _, factors) = nominal_stage(case, opts)?;
+    let (prepared, (floors, _, factors)) = prepare(case, opts)?;
+    let case = prepared.as_ref().unwrap_or(case);
     let analysed = map_runs(&case.runs, |run| {
         analyse_run(case, run, &factors, opts, None)
     })?;

@@ -161,6 +161,16 @@ pub struct RunData {
     pub columns: Vec<Option<Vec<f64>>>,
     /// Gaps in time: (t before, t after).
     pub gaps: Vec<(f64, f64)>,
+    /// The road is the `road_z` column laid over the *body's* travel ∫v_vehicle dt
+    /// ([`road_from_time`]); the diagnosis re-lays it over the contact point's travel
+    /// (`diagnose::align_time_roads`) before it replays anything.
+    pub road_in_time: bool,
+    /// Offsets of the vertical state at t = 0 from the one the replay's pre-roll gives, as
+    /// (position m, velocity m/s) pairs of four modes' coordinates: the body; the wheel (ring,
+    /// rotor and stator together); the ring alone (on the sidewall); ring and rotor together
+    /// against the stator (on the bearing). Zero as read; the diagnosis estimates them for a
+    /// run whose road has no history behind x = 0 (`diagnose::settle_initial_states`).
+    pub body_ic: [f64; 8],
 }
 
 impl RunData {
@@ -558,6 +568,41 @@ pub fn read_case(
             if let (Some(columns), Some(m), Some(v0), Some(file)) =
                 (columns, manoeuvre, r.v0_mps.as_ref(), r.file.as_ref())
             {
+                // A road measured in time under the contact point: the profile over the
+                // travelled distance, unless the case gives a road file.
+                let mut road_in_time = false;
+                if !matches!(road, RunRoad::Measured { .. }) {
+                    let ci = |n| channel_index(n).expect("known channel");
+                    if let (Some(t), Some(v), Some(z)) = (
+                        columns[0].as_deref(),
+                        columns[ci("v_vehicle")].as_deref(),
+                        columns[ci("road_z")].as_deref(),
+                    ) {
+                        if let Some((x, zs)) = road_from_time(t, v, z) {
+                            issues.push(issue(
+                                "N_ROAD_FROM_ROAD_Z",
+                                Severity::Notice,
+                                file.get_ref(),
+                                (0, 0),
+                                format!(
+                                    "run `{id}`: the road profile is the `road_z` column over the \
+                                     travelled distance ({:.1} m, {} points; laid over the \
+                                     contact point's travel before the replay); it replaces \
+                                     the declared road {}",
+                                    x.last().copied().unwrap_or(0.0),
+                                    x.len(),
+                                    road_label(&road)
+                                ),
+                            ));
+                            road = RunRoad::Measured {
+                                file: format!("{}:road_z", file.get_ref()),
+                                x,
+                                z: zs,
+                            };
+                            road_in_time = true;
+                        }
+                    }
+                }
                 runs.push(RunData {
                     id,
                     file: file.get_ref().clone(),
@@ -570,6 +615,8 @@ pub fn read_case(
                     motor_on: r.motor_on.unwrap_or(false),
                     columns,
                     gaps,
+                    road_in_time,
+                    body_ic: [0.0; 8],
                 });
                 continue;
             }
@@ -589,6 +636,60 @@ pub fn read_case(
         refused,
         issues,
     })
+}
+
+/// How a declared road reads in a notice.
+fn road_label(r: &RunRoad) -> String {
+    match r {
+        RunRoad::Flat => "(flat)".into(),
+        RunRoad::Iso { class, seed: None } => {
+            format!("(ISO class {}, statistics only)", class.name())
+        }
+        RunRoad::Iso {
+            class,
+            seed: Some(s),
+        } => format!("(ISO class {}, seed {s})", class.name()),
+        RunRoad::Measured { file, .. } => format!("(file {file})"),
+    }
+}
+
+/// Smallest spacing kept between the points of a road built from `road_z`, m (half the
+/// model's default road grid of 5 mm; at walking pace the samples crowd closer).
+pub const ROAD_Z_MIN_SPACING_M: f64 = 0.0025;
+
+/// The road profile (x, z) of a `road_z` column sampled in time, laid over the body's travel
+/// x = ∫ v_vehicle dt (trapezoid; x = v·t at the first sample, so x = 0 at t = 0), thinned by
+/// [`road_over_travel`]. None when fewer than 2 points remain.
+pub fn road_from_time(t: &[f64], v: &[f64], z: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = t.len().min(v.len()).min(z.len());
+    if n < 2 {
+        return None;
+    }
+    let mut x = vec![v[0].max(0.0) * t[0].max(0.0); n];
+    for i in 1..n {
+        x[i] = x[i - 1] + 0.5 * (v[i] + v[i - 1]) * (t[i] - t[i - 1]);
+    }
+    road_over_travel(&x, &z[..n])
+}
+
+/// The road profile (x, z) of elevations `z` met at the travels `x` (m): one point per
+/// [`ROAD_Z_MIN_SPACING_M`] of forward travel (the first sample of each step kept; standstill
+/// and backward steps add none), so x is strictly increasing. None when fewer than 2 points
+/// remain.
+pub fn road_over_travel(x: &[f64], z: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = x.len().min(z.len());
+    let (mut xs, mut zs) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for i in 0..n {
+        let ahead = match xs.last() {
+            Some(&l) => x[i] >= l + ROAD_Z_MIN_SPACING_M,
+            None => true,
+        };
+        if ahead {
+            xs.push(x[i]);
+            zs.push(z[i]);
+        }
+    }
+    (xs.len() >= 2).then_some((xs, zs))
 }
 
 /// Parses a road file `x,z` (x strictly increasing).
@@ -874,11 +975,26 @@ pub fn parse_run_csv(text: &str, file: &str, v0_mps: Option<f64>) -> Parsed {
         ));
         for (ci, c) in cols.iter_mut().enumerate().skip(1) {
             if present[ci] && !fill_missing(c) {
-                issues.push(err(
-                    "E_COLUMN_EMPTY",
-                    (hl + 1, 1),
-                    format!("column `{}` has no value at all", CHANNELS[ci]),
-                ));
+                if ci < N_REQUIRED {
+                    issues.push(err(
+                        "E_COLUMN_EMPTY",
+                        (hl + 1, 1),
+                        format!("the required column `{}` has no value at all", CHANNELS[ci]),
+                    ));
+                } else {
+                    // An optional channel that was not recorded: as if it were absent.
+                    present[ci] = false;
+                    issues.push(issue(
+                        "W_COLUMN_EMPTY",
+                        Severity::Warning,
+                        file,
+                        (hl + 1, 1),
+                        format!(
+                            "optional column `{}` has no value at all and is treated as absent",
+                            CHANNELS[ci]
+                        ),
+                    ));
+                }
             }
         }
     }

@@ -131,6 +131,9 @@ pub struct SimOutputs {
     pub window_starts: Vec<f64>,
     /// Static wheel load, N.
     pub w_static: f64,
+    /// How far the tyre ring's contact point sits behind the body, x_s − x_t, m (the hub and
+    /// suspension compliance under the longitudinal forces).
+    pub contact_lag: Vec<f64>,
 }
 
 /// Inputs of one run as the replay sees them.
@@ -512,6 +515,20 @@ pub fn replay_with(
         )?;
         y = out.y;
     }
+    // The body's state at t = 0 that the road's history would have set, when the diagnosis
+    // estimated one (a road starting at the contact point gives no pre-roll).
+    let moved: [&[usize]; 4] = [
+        &[idx::Z_S],
+        &[idx::Z_T, idx::Z_MR, idx::Z_MS],
+        &[idx::Z_T],
+        &[idx::Z_T, idx::Z_MR],
+    ];
+    for (m, states) in moved.iter().enumerate() {
+        for &i in *states {
+            y[i] += run.body_ic[2 * m];
+            y[i + idx::VEL] += run.body_ic[2 * m + 1];
+        }
+    }
     // Window boundaries: a regular grid plus the ends of the gaps.
     let onset_idx = t.iter().position(|x| *x >= inputs.t_onset);
     let (starts, ranges) = windows(t, &run.gaps, opts.window_s, onset_idx);
@@ -592,6 +609,7 @@ pub fn replay_with(
             }
             out.lambda_d.push(y[idx::LAMBDA_D]);
             out.lambda_c.push(s.lambda_c);
+            out.contact_lag.push(y[idx::X_S] - y[idx::X_T]);
         };
         record(&y, t0, &mut hint, &mut out);
         let t_end = if i1 < n { t[i1] } else { t[n - 1] };

@@ -134,6 +134,55 @@ fn null_case_recovers_parameters_and_flags_nothing() {
     assert_eq!(d.report.gap_before, d.report.gap_after);
 }
 
+/// The same null case with its roads as `road_z` columns (the declared road only its ISO
+/// class) replays as well as with its road files: the column laid over the contact point's
+/// travel, the initial state estimated (no road behind x = 0).
+#[test]
+fn a_road_measured_in_time_replays_as_well_as_its_road_file() {
+    let file = small_case_toml("");
+    let rz = file.replace("[[run]]", "[[run]]\nroad_output = \"road_z\"");
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..Default::default()
+    };
+    let (cf, truth) = case_from(&file);
+    let (cz, _) = case_from(&rz);
+    assert!(cz.runs.iter().all(|r| r.road_in_time), "{:?}", cz.issues);
+    let df = diagnose(&cf, &opts).unwrap();
+    let dz = diagnose(&cz, &opts).unwrap();
+    assert_eq!(dz.report.status, "none", "{:?}", dz.report.localisation);
+    // The column samples the road every v/f_s of travel (8 mm at 30 km/h and 1 kHz), coarser
+    // than the road file's grid: az_axle, which sees the shortest wavelengths, keeps twice
+    // the file's residual; every other channel is within 30 %.
+    let mut worse = Vec::new();
+    for (ch, g) in &df.report.gap_before.per_channel {
+        let z = dz.report.gap_before.per_channel[ch].nrmse;
+        eprintln!("{ch}: NRMSE road file {:.4}, road_z {z:.4}", g.nrmse);
+        let tol = if ch == "az_axle" { 2.2 } else { 1.3 };
+        if z > tol * g.nrmse + 0.003 {
+            worse.push(format!("{ch}: {z} against {}", g.nrmse));
+        }
+    }
+    assert!(worse.is_empty(), "{worse:?}");
+    for p in &dz.report.calibration.params {
+        let key = p
+            .key
+            .strip_prefix("friction.c1_scale")
+            .map_or(p.key.as_str(), |_| "mu_scale");
+        let t = truth
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| *v)
+            .unwrap();
+        assert!(
+            (p.estimate / t - 1.0).abs() < 0.02,
+            "{}: {} against {t}",
+            p.key,
+            p.estimate
+        );
+    }
+}
+
 /// Diagnostic experiment: the reality without perturbation (`TDT`, `WIN` env overrides).
 #[test]
 #[ignore]
@@ -197,7 +246,7 @@ fn exp_consistency() {
 
 /// The bad-data catalogue (docs/diagnosis.md §Bad data): each case gives its documented code.
 mod bad_data {
-    use super::super::reader::{read_case, Case, Issue, Severity};
+    use super::super::reader::{read_case, Case, Issue, RunRoad, Severity};
 
     const CASE: &str = r#"format = "siwms-measurement/1"
 name = "bad"
@@ -445,6 +494,100 @@ road = { file = "road_a.csv" }
             .find(|i| i.code == "N_EXTRA_COLUMN")
             .unwrap();
         assert_eq!((i.line, i.column), (1, 53));
+    }
+
+    /// `good_csv` with one more column `name` whose value on data line k is `f(k)`.
+    fn with_column(name: &str, f: impl Fn(usize) -> String) -> String {
+        good_csv()
+            .lines()
+            .enumerate()
+            .map(|(k, l)| {
+                if k == 0 {
+                    format!("{l},{name}\n")
+                } else {
+                    format!("{l},{}\n", f(k - 1))
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_optional_column_without_values_is_absent_with_a_warning() {
+        let c = read(
+            CASE,
+            Some(with_column("az_axle", |_| String::new())),
+            Some(ROAD),
+        )
+        .unwrap();
+        assert_eq!(c.runs.len(), 1, "the run is kept: {:?}", c.issues);
+        assert!(c.runs[0].col("az_axle").is_none());
+        let i = c
+            .issues
+            .iter()
+            .find(|i| i.code == "W_COLUMN_EMPTY")
+            .unwrap();
+        assert_eq!(i.severity, Severity::Warning);
+        assert!(i.message.contains("az_axle"), "{}", i.message);
+        // A required column without values still refuses the run.
+        let csv = good_csv()
+            .lines()
+            .enumerate()
+            .map(|(k, l)| {
+                if k == 0 {
+                    format!("{l}\n")
+                } else {
+                    let f: Vec<&str> = l.split(',').collect();
+                    format!("{},{},{},,{},{}\n", f[0], f[1], f[2], f[4], f[5])
+                }
+            })
+            .collect::<String>();
+        expect("E_COLUMN_EMPTY", CASE, Some(csv), Some(ROAD));
+    }
+
+    #[test]
+    fn a_road_measured_in_time_becomes_the_profile_over_the_travel() {
+        let case = CASE.replace(
+            "road = { file = \"road_a.csv\" }",
+            "road = { iso_class = \"B\" }",
+        );
+        // 16.7 m/s at 1 kHz: 16.7 mm of travel per sample; the elevation a ramp in x.
+        let csv = with_column("road_z", |k| format!("{}", 1e-3 * (k as f64 * 16.7e-3)));
+        let c = read(&case, Some(csv), None).unwrap();
+        let run = &c.runs[0];
+        assert!(run.road_in_time);
+        let RunRoad::Measured { x, z, file } = &run.road else {
+            panic!("expected a measured road, got {:?}", run.road);
+        };
+        assert_eq!(file, "r1.csv:road_z");
+        assert_eq!(x.len(), 100);
+        for (xi, zi) in x.iter().zip(z) {
+            assert!((zi - 1e-3 * xi).abs() < 1e-12, "z {zi} at x {xi}");
+        }
+        assert!((x[99] - 99.0 * 16.7e-3).abs() < 1e-9);
+        let i = c
+            .issues
+            .iter()
+            .find(|i| i.code == "N_ROAD_FROM_ROAD_Z")
+            .unwrap();
+        assert!(i.message.contains("ISO class B"), "{}", i.message);
+        // A road file takes precedence over the column.
+        let csv = with_column("road_z", |_| "0.5".into());
+        let c = read(CASE, Some(csv), Some(ROAD)).unwrap();
+        assert!(!c.runs[0].road_in_time);
+        assert!(matches!(&c.runs[0].road, RunRoad::Measured { file, .. } if file == "road_a.csv"));
+    }
+
+    #[test]
+    fn a_road_over_travel_is_strictly_increasing_and_skips_standstill() {
+        use super::super::reader::{road_over_travel, ROAD_Z_MIN_SPACING_M};
+        // Forward, a stop with noise going backwards, then forward again.
+        let x = [0.0, 0.01, 0.02, 0.0201, 0.0199, 0.0202, 0.03, 0.04];
+        let z = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+        let (xs, zs) = road_over_travel(&x, &z).unwrap();
+        assert_eq!(xs, vec![0.0, 0.01, 0.02, 0.03, 0.04]);
+        assert_eq!(zs, vec![0.0, 1.0, 2.0, 6.0, 7.0]);
+        assert!(xs.windows(2).all(|w| w[1] - w[0] >= ROAD_Z_MIN_SPACING_M));
+        assert!(road_over_travel(&[0.0, 0.001], &[0.0, 0.0]).is_none());
     }
 
     #[test]

@@ -367,6 +367,25 @@ pub struct GenRun {
     /// Noise seed offset (repeats differ in noise).
     #[serde(default)]
     pub noise_seed: u64,
+    /// How the case describes an ISO road: a road file (default), a `road_z` column measured
+    /// in time under the contact point, or the class alone (statistics only).
+    #[serde(default)]
+    pub road_output: RoadOutput,
+}
+
+/// How a generated case describes the road of an ISO-class run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RoadOutput {
+    /// `road = { file = "road_<run>.csv" }`: the profile over distance, from 0.6 s behind
+    /// the contact point at t = 0.
+    #[default]
+    File,
+    /// `road = { iso_class = "X" }` and a `road_z` column: the raw road under the contact
+    /// point at every sample (noise from `[sensors] road_z = { noise_rms }`).
+    RoadZ,
+    /// `road = { iso_class = "X" }` alone: the diagnosis knows the class, not the profile.
+    Class,
 }
 
 fn default_manoeuvre() -> String {
@@ -507,8 +526,9 @@ pub struct GeneratedCase {
     pub strength: f64,
 }
 
-/// Columns of a recorded row: t, the seven [`OUTPUTS`], T_brake_cmd, T_motor.
-type Row = [f64; 10];
+/// Columns of a recorded row: t, the seven [`OUTPUTS`], T_brake_cmd, T_motor, and the contact
+/// point's travel x_t (m, for a `road_z` column).
+type Row = [f64; 11];
 
 /// The sensor stage: deterministic part only (bandwidth, accelerometer low-pass, tone ring);
 /// the noise is added when the CSV is written.
@@ -638,12 +658,13 @@ impl Recorder {
             if self.x_t0.is_none() {
                 self.x_t0 = Some(y[idx::X_T]);
             }
-            let mut row = [0.0; 10];
+            let mut row = [0.0; 11];
             row[0] = t_next;
             row[1..8].copy_from_slice(&v);
             // T_brake_cmd then T_motor (positive when braking).
             row[8] = cmd;
             row[9] = -s.t_iwm;
+            row[10] = y[idx::X_T];
             self.rows.push(row);
             self.k += 1;
         }
@@ -735,7 +756,15 @@ pub fn generate_with(gen: &GenConfig, compute_strength: bool) -> Result<Generate
             let null = simulate_run(gen, &Effects::default(), &base, mu_scale, run, false)?;
             accumulate_strength(&mut acc, &out.rows, &null.rows, &noise);
         }
-        let csv = write_csv(&out.rows, &noise, seed);
+        let class_decl = format!("road = {{ iso_class = {:?} }}\n", run.road_class);
+        let road_z = match (run.road_output, &out.road_z) {
+            (RoadOutput::RoadZ, Some(z)) => Some((
+                z.as_slice(),
+                sensor_spec(&gen.sensors, "road_z").noise_rms.unwrap_or(0.0),
+            )),
+            _ => None,
+        };
+        let csv = write_csv(&out.rows, &noise, seed, road_z);
         let file = format!("{}.csv", run.id);
         case.push_str(&format!(
             "\n[[run]]\nid = {:?}\nfile = {:?}\nmanoeuvre = {:?}\nv0_mps = {}\nsurface = {:?}\nmotor_on = {}\n",
@@ -746,13 +775,14 @@ pub fn generate_with(gen: &GenConfig, compute_strength: bool) -> Result<Generate
             run.surface.name(),
             run.motor_on
         ));
-        match out.road_csv {
-            Some(r) => {
+        match (out.road_csv, run.road_output) {
+            (Some(r), RoadOutput::File) => {
                 let rf = format!("road_{}.csv", run.id);
                 case.push_str(&format!("road = {{ file = {rf:?} }}\n"));
                 files.push((rf, r));
             }
-            None => case.push_str("road = { iso_class = \"flat\" }\n"),
+            (Some(_), RoadOutput::RoadZ | RoadOutput::Class) => case.push_str(&class_decl),
+            (None, _) => case.push_str("road = { iso_class = \"flat\" }\n"),
         }
         files.push((file, csv));
     }
@@ -808,22 +838,34 @@ fn accumulate_strength(acc: &mut [(f64, usize); 7], eff: &[Row], null: &[Row], n
     }
 }
 
-/// The run CSV of noise-free rows, with the declared white noise (seeded by `seed`) added.
-fn write_csv(rows: &[Row], noise: &[f64; 7], seed: u64) -> String {
+/// The run CSV of noise-free rows, with the declared white noise (seeded by `seed`) added;
+/// with `road_z` = (elevations under the contact point at the rows, m; their noise rms, m)
+/// a `road_z` column too (its noise drawn after the outputs', so the other columns do not
+/// change with it).
+fn write_csv(rows: &[Row], noise: &[f64; 7], seed: u64, road_z: Option<(&[f64], f64)>) -> String {
     let mut gauss = Gaussian::new(seed);
-    let mut csv = String::with_capacity(rows.len() * 120);
+    let mut gauss_road = Gaussian::new(seed ^ 0x0005_EED0_F0AD);
+    let mut csv = String::with_capacity(rows.len() * 135);
     csv.push_str(
-        "t,v_vehicle,omega_wheel,az_body,ax_body,T_brake_cmd,T_motor,Fz_tire,z_susp,az_axle\n",
+        "t,v_vehicle,omega_wheel,az_body,ax_body,T_brake_cmd,T_motor,Fz_tire,z_susp,az_axle",
     );
-    for r in rows {
+    csv.push_str(if road_z.is_some() { ",road_z\n" } else { "\n" });
+    for (k, r) in rows.iter().enumerate() {
         let mut v = [0.0; 7];
         for i in 0..7 {
             v[i] = r[1 + i] + noise[i] * gauss.sample();
         }
         csv.push_str(&format!(
-            "{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.3},{:.8},{:.6}\n",
+            "{:.6},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.3},{:.8},{:.6}",
             r[0], v[0], v[1], v[2], v[3], r[8], r[9], v[4], v[5], v[6]
         ));
+        match road_z {
+            Some((z, sigma)) => {
+                let q = z.get(k).copied().unwrap_or(0.0) + sigma * gauss_road.sample();
+                csv.push_str(&format!(",{q:.8}\n"));
+            }
+            None => csv.push('\n'),
+        }
     }
     csv
 }
@@ -832,6 +874,8 @@ fn write_csv(rows: &[Row], noise: &[f64; 7], seed: u64) -> String {
 struct RunOut {
     rows: Vec<Row>,
     road_csv: Option<String>,
+    /// The raw road under the contact point at every row, m (ISO roads only).
+    road_z: Option<Vec<f64>>,
     /// abs_braking runs with a twin log: (Σ d², samples) by channel of the isolated signal
     /// against the windowed, input-matched effect-free twin ([`windowed_sums`]).
     windowed: Option<[(f64, usize); 7]>,
@@ -1256,9 +1300,13 @@ fn simulate_run(
     } else {
         None
     };
+    let road_z = road_csv
+        .is_some()
+        .then(|| rec.rows.iter().map(|r| road.height(r[10])).collect());
     Ok(RunOut {
         rows: rec.rows,
         road_csv,
+        road_z,
         windowed,
     })
 }
@@ -1410,6 +1458,107 @@ motor_on = true
             CRUISE,
             "az_axle",
             0.1,
+        );
+    }
+
+    #[test]
+    fn gen_road_output_road_z_is_the_road_file_under_the_contact_point() {
+        let file = generate(&config("", BRAKE)).unwrap();
+        let rz = generate(&config(
+            "",
+            &BRAKE.replace("[[run]]", "[[run]]\nroad_output = \"road_z\""),
+        ))
+        .unwrap();
+        let cls = generate(&config(
+            "",
+            &BRAKE.replace("[[run]]", "[[run]]\nroad_output = \"class\""),
+        ))
+        .unwrap();
+        let get = |c: &GeneratedCase, pre: &str| -> String {
+            c.files
+                .iter()
+                .find(|(n, _)| n.starts_with(pre))
+                .map(|(_, t)| t.clone())
+                .unwrap_or_default()
+        };
+        // The declared road: a file, or only the class (no seed: the profile is not revealed).
+        assert!(get(&file, "case.toml").contains("road = { file = "));
+        for c in [&rz, &cls] {
+            assert!(get(c, "case.toml").contains("road = { iso_class = \"B\" }"));
+            assert!(get(c, "road_").is_empty(), "no road file");
+        }
+        // Every other column is the same, sample for sample; road_z only in the road_z case.
+        let rows = |c: &GeneratedCase| -> Vec<Vec<f64>> {
+            let csv = c
+                .files
+                .iter()
+                .find(|(n, _)| n.ends_with(".csv") && !n.starts_with("road_"))
+                .unwrap();
+            csv.1
+                .lines()
+                .skip(1)
+                .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
+                .collect()
+        };
+        let (a, b, k) = (rows(&file), rows(&rz), rows(&cls));
+        assert_eq!(a, k);
+        assert_eq!(a.len(), b.len());
+        assert!(a
+            .iter()
+            .zip(&b)
+            .all(|(x, y)| y.len() == x.len() + 1 && x[..] == y[..x.len()]));
+        // road_z is the road file's profile at the contact point: at t = 0 (x = 0) exactly,
+        // and within the contact point's lag behind the body's travel after it.
+        let road: Vec<(f64, f64)> = get(&file, "road_")
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let (x, z) = l.split_once(',').unwrap();
+                (x.parse().unwrap(), z.parse().unwrap())
+            })
+            .collect();
+        let at = |x: f64| {
+            let j = road.partition_point(|p| p.0 <= x).clamp(1, road.len() - 1);
+            let ((x0, z0), (x1, z1)) = (road[j - 1], road[j]);
+            z0 + (z1 - z0) * (x - x0) / (x1 - x0)
+        };
+        let z0 = b[0][10];
+        assert!(
+            (z0 - at(0.0)).abs() < 1e-7,
+            "road_z {z0} against the file's {}",
+            at(0.0)
+        );
+        // Cruising (t < 0.1 s), the contact point is where the body's travel says; braking,
+        // it falls behind (the hub compliance): tracked sample by sample within ±2 mm of the
+        // previous lag, the file's height there is road_z.
+        let (mut x, mut lag, mut cruise, mut braking) = (0.0, 0.0f64, 0.0f64, 0.0f64);
+        for i in 1..b.len() {
+            x += 0.5 * (b[i][1] + b[i - 1][1]) * (b[i][0] - b[i - 1][0]);
+            let e = |l: f64| (b[i][10] - at(x - l)).abs();
+            if b[i][0] < 0.1 {
+                cruise = cruise.max(e(0.0));
+            } else {
+                lag = (-20..=20)
+                    .map(|k| lag + 1e-4 * k as f64)
+                    .min_by(|p, q| e(*p).total_cmp(&e(*q)))
+                    .unwrap();
+                braking = braking.max(e(lag));
+            }
+        }
+        eprintln!(
+            "road_z vs road file: cruise {cruise:.2e} m, braking {braking:.2e} m at lag {lag:.3} m"
+        );
+        assert!(
+            cruise < 2e-5,
+            "road_z departs from the road file by {cruise} m cruising"
+        );
+        assert!(
+            braking < 2e-5,
+            "road_z departs from the road file by {braking} m braking"
+        );
+        assert!(
+            lag > 0.01,
+            "the contact point falls behind the body under braking: {lag} m"
         );
     }
 
