@@ -673,10 +673,12 @@ const ALIGN_PASSES: usize = 2;
 /// road up at the tyre ring's position x_t. The replay aligns the *body* with ∫v_vehicle dt,
 /// and under braking the ring sits behind the body on the hub and suspension compliance
 /// (15 cm at 0.8 g with Table 2), so a profile laid over ∫v dt would be met 15 cm late. Each
-/// pass replays the run with the nominal model, takes its lag x_s − x_t as a line in the
-/// measured deceleration ([`lag_from_deceleration`]) and lays the column over ∫v dt − lag.
-/// What remains is the lag's error (a calibration factor changes it by a few per cent,
-/// millimetres).
+/// pass replays the run with the nominal model, takes its lag x_s − x_t at every sample and
+/// lays the column over ∫v dt − lag. What remains is the lag's error (a calibration factor
+/// changes it by a few per cent, millimetres; a window whose open-loop wheel locked in that
+/// replay keeps that replay's lag for 0.2 s). A line through the lag against the measured
+/// deceleration was tried instead: it misses the lag's dynamics under ABS cycling, and the
+/// seed-2033 brake-lag case c008 went from named to `unexplained`.
 pub fn align_time_roads(case: &Case, opts: &DiagnoseOptions) -> Result<Option<Case>> {
     if !case.runs.iter().any(|r| r.road_in_time) {
         return Ok(None);
@@ -692,16 +694,13 @@ pub fn align_time_roads(case: &Case, opts: &DiagnoseOptions) -> Result<Option<Ca
             body[i] = body[i - 1] + 0.5 * (v[i] + v[i - 1]) * (t[i] - t[i - 1]);
         }
         let z = z.to_vec();
-        let ax = run
-            .col("ax_body")
-            .map(|a| moving_mean(a, LAG_SMOOTH_SAMPLES));
         for _ in 0..ALIGN_PASSES {
             let sim = replay::replay(&case.config, run, &[], &opts.replay)?;
-            let lag = match &ax {
-                Some(a) => lag_from_deceleration(&sim.contact_lag, a),
-                None => sim.contact_lag.clone(),
-            };
-            let x: Vec<f64> = body.iter().zip(&lag).map(|(b, l)| b - l).collect();
+            let x: Vec<f64> = body
+                .iter()
+                .zip(&sim.contact_lag)
+                .map(|(b, l)| b - l)
+                .collect();
             if let Some((xs, zs)) = reader::road_over_travel(&x, &z) {
                 if let RunRoad::Measured { x, z, .. } = &mut run.road {
                     *x = xs;
@@ -711,68 +710,6 @@ pub fn align_time_roads(case: &Case, opts: &DiagnoseOptions) -> Result<Option<Ca
         }
     }
     Ok(Some(out))
-}
-
-/// Half-width of the moving mean of ax_body for [`lag_from_deceleration`], samples.
-const LAG_SMOOTH_SAMPLES: usize = 5;
-
-/// Centred moving mean of `x` over ± `half` samples (shortened at the ends).
-fn moving_mean(x: &[f64], half: usize) -> Vec<f64> {
-    let n = x.len();
-    let mut c = vec![0.0; n + 1];
-    for i in 0..n {
-        c[i + 1] = c[i] + x[i];
-    }
-    (0..n)
-        .map(|i| {
-            let (a, b) = (i.saturating_sub(half), (i + half + 1).min(n));
-            (c[b] - c[a]) / (b - a) as f64
-        })
-        .collect()
-}
-
-/// The contact point's lag behind the body as the line c0 + c1·a_x through the replay's lag
-/// against the measured (smoothed) body deceleration, fitted robustly (least squares, then
-/// again without the samples beyond 3 × the median absolute residual).
-///
-/// The lag is the hub and suspension compliance under the longitudinal force, nearly
-/// proportional to the body's deceleration. Taken sample by sample from one replay it also
-/// carries that replay's accidents: a window whose open-loop wheel locked moves its lag by
-/// centimetres for 0.2 s, and the road would be laid there for every later replay, which
-/// does not lock (seen: two repeats of one stop, identical but for the noise, one of them
-/// 50× the noise in the wheel-hop band at low speed). The line keeps the lag the model has
-/// when it follows the measurement.
-fn lag_from_deceleration(lag: &[f64], ax: &[f64]) -> Vec<f64> {
-    let n = lag.len().min(ax.len());
-    let fit = |keep: &dyn Fn(usize) -> bool| -> Option<(f64, f64)> {
-        let (mut s1, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for i in (0..n).filter(|&i| keep(i)) {
-            s1 += 1.0;
-            sx += ax[i];
-            sy += lag[i];
-            sxx += ax[i] * ax[i];
-            sxy += ax[i] * lag[i];
-        }
-        let d = s1 * sxx - sx * sx;
-        (s1 >= 10.0 && d > 1e-12 * s1 * s1).then(|| {
-            let c1 = (s1 * sxy - sx * sy) / d;
-            ((sy - c1 * sx) / s1, c1)
-        })
-    };
-    let Some((c0, c1)) = fit(&|_| true) else {
-        return lag.to_vec();
-    };
-    let mut dev: Vec<f64> = (0..n).map(|i| (lag[i] - c0 - c1 * ax[i]).abs()).collect();
-    let mut sorted = dev.clone();
-    sorted.sort_by(f64::total_cmp);
-    let mad = sorted[n / 2].max(1e-6);
-    for d in dev.iter_mut() {
-        *d /= mad;
-    }
-    let (c0, c1) = fit(&|i| dev[i] <= 3.0).unwrap_or((c0, c1));
-    (0..lag.len())
-        .map(|i| c0 + c1 * ax.get(i).copied().unwrap_or(0.0))
-        .collect()
 }
 
 /// Shortest road history behind x = 0 that lets the pre-roll settle the body, s of travel at
