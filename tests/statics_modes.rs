@@ -195,3 +195,50 @@ fn vertical_modal_damping_from_eigenvalues() {
         modes[2].1
     );
 }
+
+/// `road_follows_body`: the contact (and every tyre element) meets the road at the body's
+/// position, shifted by the body's lead over the ring; with the ring and body together the two
+/// lookups agree to the last bit.
+#[test]
+fn a_road_that_follows_the_body_is_met_at_the_body_position() {
+    let cfg = config(RoadClass::Flat, Surface::DryAsphalt);
+    // A ramp of 1 % with a 2 mm step at 1 m: distinct heights everywhere.
+    let xs: Vec<f64> = (0..=400).map(|i| -1.0 + 0.01 * i as f64).collect();
+    let zs: Vec<f64> = xs
+        .iter()
+        .map(|&x| 0.01 * x + if x > 1.0 { 0.002 } else { 0.0 })
+        .collect();
+    let road = siwms_core::road::RoadProfile::from_points(&xs, &zs, 0.005).unwrap();
+    let mut plant = plant_at(&cfg, &road);
+    let ic = plant.initial_condition(10.0);
+    let ph = Phase::PreRoll {
+        t_drive: ic.t_drive,
+    };
+    let mut dy = [0.0; N];
+    let mut y = ic.y0;
+    for i in idx::X_T..=idx::X_S {
+        y[i] += 1.05;
+    }
+    let ring = plant.evaluate(ph, 0.0, &y, &mut dy);
+    plant.road_follows_body = true;
+    let body = plant.evaluate(ph, 0.0, &y, &mut dy);
+    assert_eq!(ring, body, "ring and body at the same position");
+    // The ring 0.15 m behind the body (braking): the body meets the road past the step.
+    for i in idx::X_T..=idx::X_MS {
+        y[i] -= 0.15;
+    }
+    let s = plant.evaluate(ph, 0.0, &y, &mut dy);
+    let expect = road.height(y[idx::X_S]);
+    assert!(
+        (s.q_cp - expect).abs() < 1e-12,
+        "q_cp {} against {expect}",
+        s.q_cp
+    );
+    plant.road_follows_body = false;
+    let s = plant.evaluate(ph, 0.0, &y, &mut dy);
+    assert!((s.q_cp - road.height(y[idx::X_T])).abs() < 1e-12);
+    assert!(
+        (expect - s.q_cp - 0.002 - 0.0015).abs() < 1e-9,
+        "the step and the ramp"
+    );
+}

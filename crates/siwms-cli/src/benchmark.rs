@@ -711,6 +711,24 @@ mod tests {
     }
 
     #[test]
+    fn a_road_z_case_declares_only_the_class_and_records_the_road_in_time() {
+        let mut d = smoke_case();
+        assert!(!d.gen_toml(true).contains("road_output"));
+        d.road_output = "road_z".into();
+        let g = d.gen_toml(true);
+        assert_eq!(g.matches("road_output = \"road_z\"").count(), d.runs.len());
+        let cfg = siwms_core::diagnose::truth::GenConfig::from_toml_str(&g).unwrap();
+        let out = siwms_core::diagnose::truth::generate(&cfg).unwrap();
+        let case = &out.files[0].1;
+        assert!(!case.contains("file = \"road_"), "{case}");
+        assert!(!out.files.iter().any(|(n, _)| n.starts_with("road_")));
+        for (n, csv) in out.files.iter().filter(|(n, _)| n.ends_with(".csv")) {
+            assert!(csv.lines().next().unwrap().ends_with(",road_z"), "{n}");
+        }
+        check_no_leak(&d, &out.files).unwrap();
+    }
+
+    #[test]
     fn sha256_hex_matches_the_standard_test_vectors() {
         assert_eq!(
             hex(&Sha256::digest(b"")),

@@ -642,74 +642,19 @@ pub(crate) struct Analysed {
     pub summary: RunSummary,
 }
 
-/// The case as the diagnosis replays it (None: `case` itself) and its nominal stage: roads
-/// measured in time laid over the contact point's travel ([`align_time_roads`]); the initial
-/// states of runs without a road history estimated at the nominal model, the calibration run
-/// on them, then the initial states estimated again at the calibrated factors (a mismatched
-/// nominal model biases the first estimate; the calibration itself moves by far less than its
-/// σ when re-run, so it is not repeated).
+/// The case as the diagnosis replays it (None: `case` itself) and its nominal stage: the
+/// initial states of runs without a road history estimated at the nominal model
+/// ([`settle_initial_states`]), the calibration run on them, then the initial states
+/// estimated again at the calibrated factors (a mismatched nominal model biases the first
+/// estimate; the calibration itself moves by far less than its σ when re-run, so it is not
+/// repeated).
 fn prepare(case: &Case, opts: &DiagnoseOptions) -> Result<(Option<Case>, NominalStage)> {
-    let aligned = align_time_roads(case, opts)?;
-    let c1 = aligned.as_ref().unwrap_or(case);
-    let settled = settle_initial_states(c1, &[], opts)?;
-    let Some(c2) = settled else {
-        let stage = nominal_stage(c1, opts)?;
-        return Ok((aligned, stage));
+    let Some(c1) = settle_initial_states(case, &[], opts)? else {
+        return Ok((None, nominal_stage(case, opts)?));
     };
-    let stage = nominal_stage(&c2, opts)?;
-    let c3 = settle_initial_states(&c2, &stage.2, opts)?.unwrap_or(c2);
-    Ok((Some(c3), stage))
-}
-
-/// Passes of [`align_time_roads`] (the contact point's lag barely depends on the road, so
-/// the second pass moves the profile by well under its grid).
-const ALIGN_PASSES: usize = 2;
-
-/// A copy of `case` whose roads measured in time (`road_z`, [`RunData::road_in_time`]) are
-/// laid over the travel of the model's contact point instead of the body's; None when no run
-/// has one.
-///
-/// `road_z` is the elevation under the contact point at each sample, and the model looks its
-/// road up at the tyre ring's position x_t. The replay aligns the *body* with ∫v_vehicle dt,
-/// and under braking the ring sits behind the body on the hub and suspension compliance
-/// (15 cm at 0.8 g with Table 2), so a profile laid over ∫v dt would be met 15 cm late. Each
-/// pass replays the run with the nominal model, takes its lag x_s − x_t at every sample and
-/// lays the column over ∫v dt − lag. What remains is the lag's error (a calibration factor
-/// changes it by a few per cent, millimetres; a window whose open-loop wheel locked in that
-/// replay keeps that replay's lag for 0.2 s). A line through the lag against the measured
-/// deceleration was tried instead: it misses the lag's dynamics under ABS cycling, and the
-/// seed-2033 brake-lag case c008 went from named to `unexplained`.
-pub fn align_time_roads(case: &Case, opts: &DiagnoseOptions) -> Result<Option<Case>> {
-    if !case.runs.iter().any(|r| r.road_in_time) {
-        return Ok(None);
-    }
-    let mut out = case.clone();
-    for run in out.runs.iter_mut().filter(|r| r.road_in_time) {
-        let (Some(v), Some(z)) = (run.col("v_vehicle"), run.col("road_z")) else {
-            continue;
-        };
-        let t = run.t();
-        let mut body = vec![v[0].max(0.0) * t[0].max(0.0); t.len()];
-        for i in 1..t.len() {
-            body[i] = body[i - 1] + 0.5 * (v[i] + v[i - 1]) * (t[i] - t[i - 1]);
-        }
-        let z = z.to_vec();
-        for _ in 0..ALIGN_PASSES {
-            let sim = replay::replay(&case.config, run, &[], &opts.replay)?;
-            let x: Vec<f64> = body
-                .iter()
-                .zip(&sim.contact_lag)
-                .map(|(b, l)| b - l)
-                .collect();
-            if let Some((xs, zs)) = reader::road_over_travel(&x, &z) {
-                if let RunRoad::Measured { x, z, .. } = &mut run.road {
-                    *x = xs;
-                    *z = zs;
-                }
-            }
-        }
-    }
-    Ok(Some(out))
+    let stage = nominal_stage(&c1, opts)?;
+    let c2 = settle_initial_states(&c1, &stage.2, opts)?.unwrap_or(c1);
+    Ok((Some(c2), stage))
 }
 
 /// Shortest road history behind x = 0 that lets the pre-roll settle the body, s of travel at

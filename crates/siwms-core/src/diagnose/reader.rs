@@ -162,8 +162,9 @@ pub struct RunData {
     /// Gaps in time: (t before, t after).
     pub gaps: Vec<(f64, f64)>,
     /// The road is the `road_z` column laid over the *body's* travel ∫v_vehicle dt
-    /// ([`road_from_time`]); the diagnosis re-lays it over the contact point's travel
-    /// (`diagnose::align_time_roads`) before it replays anything.
+    /// ([`road_from_time`]); the replay looks it up at the body's position
+    /// (`Plant::road_follows_body`), so the contact meets the elevation measured at each
+    /// instant.
     pub road_in_time: bool,
     /// Offsets of the vertical state at t = 0 from the one the replay's pre-roll gives, as
     /// (position m, velocity m/s) pairs of four modes' coordinates: the body; the wheel (ring,
@@ -586,9 +587,9 @@ pub fn read_case(
                                 (0, 0),
                                 format!(
                                     "run `{id}`: the road profile is the `road_z` column over the \
-                                     travelled distance ({:.1} m, {} points; laid over the \
-                                     contact point's travel before the replay); it replaces \
-                                     the declared road {}",
+                                     travelled distance ∫v_vehicle dt ({:.1} m, {} points), \
+                                     met by the replay's contact at the time it was measured; \
+                                     it replaces the declared road {}",
                                     x.last().copied().unwrap_or(0.0),
                                     x.len(),
                                     road_label(&road)
@@ -658,14 +659,14 @@ fn road_label(r: &RunRoad) -> String {
 pub const ROAD_Z_MIN_SPACING_M: f64 = 0.0025;
 
 /// The road profile (x, z) of a `road_z` column sampled in time, laid over the body's travel
-/// x = ∫ v_vehicle dt (trapezoid; x = v·t at the first sample, so x = 0 at t = 0), thinned by
+/// x = ∫ v_vehicle dt from the first sample (trapezoid; the replay's own travel), thinned by
 /// [`road_over_travel`]. None when fewer than 2 points remain.
 pub fn road_from_time(t: &[f64], v: &[f64], z: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
     let n = t.len().min(v.len()).min(z.len());
     if n < 2 {
         return None;
     }
-    let mut x = vec![v[0].max(0.0) * t[0].max(0.0); n];
+    let mut x = vec![0.0; n];
     for i in 1..n {
         x[i] = x[i - 1] + 0.5 * (v[i] + v[i - 1]) * (t[i] - t[i - 1]);
     }

@@ -131,9 +131,6 @@ pub struct SimOutputs {
     pub window_starts: Vec<f64>,
     /// Static wheel load, N.
     pub w_static: f64,
-    /// How far the tyre ring's contact point sits behind the body, x_s − x_t, m (the hub and
-    /// suspension compliance under the longitudinal forces).
-    pub contact_lag: Vec<f64>,
 }
 
 /// Inputs of one run as the replay sees them.
@@ -424,6 +421,10 @@ pub fn replay_with(
         }
     }
     let mut plant = Plant::new(&cfg, &road)?;
+    // A road measured in time is laid over the body's travel (the replay aligns the body with
+    // ∫v_vehicle dt): looked up at the body, the contact meets the elevation measured at each
+    // instant, whatever the model's hub compliance and whatever effect changes it.
+    plant.road_follows_body = run.road_in_time;
     plant.friction = run.friction;
     if let Some((_, f)) = factors.iter().find(|(p, _)| *p == CalParam::MuScale) {
         plant.friction.c1 *= f;
@@ -609,7 +610,6 @@ pub fn replay_with(
             }
             out.lambda_d.push(y[idx::LAMBDA_D]);
             out.lambda_c.push(s.lambda_c);
-            out.contact_lag.push(y[idx::X_S] - y[idx::X_T]);
         };
         record(&y, t0, &mut hint, &mut out);
         let t_end = if i1 < n { t[i1] } else { t[n - 1] };

@@ -135,8 +135,8 @@ fn null_case_recovers_parameters_and_flags_nothing() {
 }
 
 /// The same null case with its roads as `road_z` columns (the declared road only its ISO
-/// class) replays as well as with its road files: the column laid over the contact point's
-/// travel, the initial state estimated (no road behind x = 0).
+/// class) replays as well as with its road files: the column met at the time it was
+/// measured, the initial state estimated (no road behind x = 0).
 #[test]
 fn a_road_measured_in_time_replays_as_well_as_its_road_file() {
     let file = small_case_toml("");
@@ -151,15 +151,14 @@ fn a_road_measured_in_time_replays_as_well_as_its_road_file() {
     let df = diagnose(&cf, &opts).unwrap();
     let dz = diagnose(&cz, &opts).unwrap();
     assert_eq!(dz.report.status, "none", "{:?}", dz.report.localisation);
-    // The column samples the road every v/f_s of travel (8 mm at 30 km/h and 1 kHz), coarser
-    // than the road file's grid: az_axle, which sees the shortest wavelengths, keeps twice
-    // the file's residual; every other channel is within 30 %.
+    // Measured: az_axle 1.46× the file's NRMSE over these short runs, every other channel
+    // 1.03–1.08×.
     let mut worse = Vec::new();
     for (ch, g) in &df.report.gap_before.per_channel {
         let z = dz.report.gap_before.per_channel[ch].nrmse;
         eprintln!("{ch}: NRMSE road file {:.4}, road_z {z:.4}", g.nrmse);
-        let tol = if ch == "az_axle" { 2.2 } else { 1.3 };
-        if z > tol * g.nrmse + 0.003 {
+        let tol = if ch == "az_axle" { 1.6 } else { 1.15 };
+        if z > tol * g.nrmse + 0.002 {
             worse.push(format!("{ch}: {z} against {}", g.nrmse));
         }
     }

@@ -138,7 +138,7 @@ pub enum Phase {
 /// Every force and signal of one evaluation (SI units); the trace is built from these.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Signals {
-    /// Road height under the contact point q(x_t), m.
+    /// Road height under the contact point q(x_t) (q(x_s) with `Plant::road_follows_body`), m.
     pub q_cp: f64,
     /// Residual deflection ρ_r (Eq 16), m.
     pub rho_r: f64,
@@ -267,6 +267,12 @@ pub struct Plant<'r> {
     pub bearing_sag: f64,
     /// The SRM when `scenario.motor = "powered"`.
     pub motor: Option<Motor>,
+    /// Look the road up at the body's position x_s instead of the ring's x_t (the ring's
+    /// elements at the same offsets from it): for a road measured in time under the contact
+    /// point and laid over the body's travel, so that the contact meets at every instant the
+    /// elevation measured then, whatever the model's own hub compliance (the diagnosis' replay
+    /// of `road_z`; false everywhere else).
+    pub road_follows_body: bool,
 }
 
 impl<'r> Plant<'r> {
@@ -309,6 +315,7 @@ impl<'r> Plant<'r> {
             w_static: m_tot * v.g,
             bearing_sag: (v.m_s + v.m_ms) * v.g / v.k_bear,
             motor,
+            road_follows_body: false,
         })
     }
 
@@ -359,7 +366,8 @@ impl<'r> Plant<'r> {
         let lambda_d = y[LAMBDA_D];
 
         // Vertical contact (Eqs 14-16).
-        let (q_cp, dq_cp) = self.road.height_slope(x_t);
+        let x_road = if self.road_follows_body { x_s } else { x_t };
+        let (q_cp, dq_cp) = self.road.height_slope(x_road);
         let coeffs = tire::residual_coefficients(p, w_t);
         let rho_r = q_cp - z_t + p.q_v1 * w_t * w_t;
         let f_cz = tire::contact_force(&coeffs, rho_r);
@@ -384,7 +392,7 @@ impl<'r> Plant<'r> {
             sigma_c,
             q_cp,
             dq_cp,
-            x_t,
+            x_road,
             vx_t,
             z_t - z_mr,
             vz_t - vz_mr,
