@@ -216,16 +216,16 @@ fn a_road_that_follows_the_body_is_met_at_the_body_position() {
     };
     let mut dy = [0.0; N];
     let mut y = ic.y0;
-    for i in idx::X_T..=idx::X_S {
-        y[i] += 1.05;
+    for x in &mut y[idx::X_T..=idx::X_S] {
+        *x += 1.05;
     }
     let ring = plant.evaluate(ph, 0.0, &y, &mut dy);
     plant.road_follows_body = true;
     let body = plant.evaluate(ph, 0.0, &y, &mut dy);
     assert_eq!(ring, body, "ring and body at the same position");
     // The ring 0.15 m behind the body (braking): the body meets the road past the step.
-    for i in idx::X_T..=idx::X_MS {
-        y[i] -= 0.15;
+    for x in &mut y[idx::X_T..=idx::X_MS] {
+        *x -= 0.15;
     }
     let s = plant.evaluate(ph, 0.0, &y, &mut dy);
     let expect = road.height(y[idx::X_S]);
