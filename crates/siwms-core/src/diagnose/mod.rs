@@ -682,8 +682,8 @@ const BODY_IC_UNIT: [f64; 8] = [1e-3, 1e-2, 1e-4, 1e-2, 1e-5, 1e-3, 1e-6, 1e-3];
 /// explains. The modes are nearly linear about the static state, so their free responses are
 /// sums of the responses to unit offsets of the position and velocity of four coordinates
 /// ([`RunData::body_ic`]). Each pass replays the run at the current estimate and at the
-/// eight unit offsets (the model of `case` with the calibration
-/// `factors`, no effect), and fits the eight coefficients by least squares on the vertical
+/// eight unit offsets (the model of `case` with the calibration `factors`, no effect), and
+/// fits the eight coefficients by least squares on the vertical
 /// channels (az_body, z_susp with its mean removed, Fz_tire, az_axle, each over its noise
 /// floor) from t = 0 to [`SETTLE_FIT_AFTER_ONSET_S`] after the brake onset (at least
 /// [`SETTLE_FIT_MIN_S`]). Two passes.
@@ -1680,8 +1680,8 @@ fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) 
 /// Runs the whole diagnosis of a case: where the gap lies, which effect causes it, how far it
 /// shrinks.
 pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
-    // 1. Noise floors and the nominal calibration (on the case with its roads measured in
-    // time laid over the contact point's travel and its unsettled initial states estimated).
+    // 1. Noise floors and the nominal calibration (on the case with the initial states of
+    // its runs without a road history estimated).
     let (prepared, (floors, cal, factors)) = prepare(case, opts)?;
     let case = prepared.as_ref().unwrap_or(case);
     let mut calibration = CalibrationReport::default();
