@@ -662,15 +662,7 @@ pub const ROAD_Z_MIN_SPACING_M: f64 = 0.0025;
 /// x = ∫ v_vehicle dt from the first sample (trapezoid; the replay's own travel), thinned by
 /// [`road_over_travel`]. None when fewer than 2 points remain.
 pub fn road_from_time(t: &[f64], v: &[f64], z: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
-    let n = t.len().min(v.len()).min(z.len());
-    if n < 2 {
-        return None;
-    }
-    let mut x = vec![0.0; n];
-    for i in 1..n {
-        x[i] = x[i - 1] + 0.5 * (v[i] + v[i - 1]) * (t[i] - t[i - 1]);
-    }
-    road_over_travel(&x, &z[..n])
+    road_over_travel(&super::signal::cumulative_trapezoid(t, v), z)
 }
 
 /// The road profile (x, z) of elevations `z` met at the travels `x` (m): one point per

@@ -17,7 +17,7 @@ use core::ops::ControlFlow;
 
 use super::effects::{self, EffectId, EffectValue, PlantAddons};
 use super::reader::{Manoeuvre, RunData, RunRoad};
-use super::signal::interp;
+use super::signal::{cumulative_trapezoid, interp};
 use crate::integrate::{self, Method, OdeSystem, StepView};
 use crate::params::{Config, MotorMode, RoadClass};
 use crate::road::RoadProfile;
@@ -455,19 +455,10 @@ pub fn replay_with(
     );
     let n = t.len();
     // Travelled distance ∫v dt (trapezoid) from t[0].
-    let mut s_m = vec![0.0; n];
-    for i in 1..n {
-        s_m[i] = s_m[i - 1] + 0.5 * (v_m[i] + v_m[i - 1]) * (t[i] - t[i - 1]);
-    }
+    let s_m = cumulative_trapezoid(t, v_m);
     let ic = plant.initial_condition(v_m[0]);
     // The measured rotor angle (trapezoid), only where an effect needs it.
-    let theta_m: Option<Vec<f64>> = addons.uemf.is_some().then(|| {
-        let mut th = vec![0.0; t.len()];
-        for i in 1..t.len() {
-            th[i] = th[i - 1] + 0.5 * (w_m[i] + w_m[i - 1]) * (t[i] - t[i - 1]);
-        }
-        th
-    });
+    let theta_m: Option<Vec<f64>> = addons.uemf.is_some().then(|| cumulative_trapezoid(t, w_m));
     let inputs = Inputs {
         t,
         t_cmd,

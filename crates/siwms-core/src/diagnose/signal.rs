@@ -128,6 +128,17 @@ pub fn bandpass_noise_gain(dt: f64, lo: f64, hi: f64) -> f64 {
     bandpass(&imp, dt, lo, hi).iter().map(|v| v * v).sum()
 }
 
+/// Running integral ∫x dt from the first sample by the trapezoid rule (0 there); as long as
+/// the shorter of `t` and `x`.
+pub fn cumulative_trapezoid(t: &[f64], x: &[f64]) -> Vec<f64> {
+    let n = t.len().min(x.len());
+    let mut out = vec![0.0; n];
+    for i in 1..n {
+        out[i] = out[i - 1] + 0.5 * (x[i] + x[i - 1]) * (t[i] - t[i - 1]);
+    }
+    out
+}
+
 /// Mean of a slice (0 for empty).
 pub fn mean(x: &[f64]) -> f64 {
     if x.is_empty() {
@@ -331,6 +342,23 @@ pub fn interp(t: &[f64], x: &[f64], tq: f64, hint: &mut usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cumulative_trapezoid_is_exact_on_a_line_and_uneven_steps() {
+        // ∫(2 + 3t) dt = 2t + 1.5t², exact for the trapezoid rule on a linear integrand.
+        let t = [0.0, 0.1, 0.25, 0.3, 0.7];
+        let x: Vec<f64> = t.iter().map(|t| 2.0 + 3.0 * t).collect();
+        let s = cumulative_trapezoid(&t, &x);
+        assert_eq!(s.len(), t.len());
+        for (ti, si) in t.iter().zip(&s) {
+            assert!(
+                (si - (2.0 * ti + 1.5 * ti * ti)).abs() < 1e-14,
+                "{si} at {ti}"
+            );
+        }
+        assert_eq!(cumulative_trapezoid(&t, &x[..2]).len(), 2);
+        assert!(cumulative_trapezoid(&[], &[]).is_empty());
+    }
 
     #[test]
     fn bandpass_keeps_in_band_and_rejects_out_of_band() {

@@ -474,17 +474,7 @@ road = { file = "road_a.csv" }
 
     #[test]
     fn extra_column_is_ignored_with_a_notice() {
-        let csv = good_csv()
-            .lines()
-            .enumerate()
-            .map(|(k, l)| {
-                if k == 0 {
-                    format!("{l},temp_C\n")
-                } else {
-                    format!("{l},21\n")
-                }
-            })
-            .collect::<String>();
+        let csv = with_column("temp_C", |_| "21".into());
         let c = read(CASE, Some(csv), Some(ROAD)).unwrap();
         assert_eq!(c.runs.len(), 1);
         let i = c

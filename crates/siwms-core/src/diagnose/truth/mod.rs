@@ -756,14 +756,10 @@ pub fn generate_with(gen: &GenConfig, compute_strength: bool) -> Result<Generate
             let null = simulate_run(gen, &Effects::default(), &base, mu_scale, run, false)?;
             accumulate_strength(&mut acc, &out.rows, &null.rows, &noise);
         }
-        let class_decl = format!("road = {{ iso_class = {:?} }}\n", run.road_class);
-        let road_z = match (run.road_output, &out.road_z) {
-            (RoadOutput::RoadZ, Some(z)) => Some((
-                z.as_slice(),
-                sensor_spec(&gen.sensors, "road_z").noise_rms.unwrap_or(0.0),
-            )),
-            _ => None,
-        };
+        let road_z = out.road_z.as_deref().map(|z| {
+            let sigma = sensor_spec(&gen.sensors, "road_z").noise_rms.unwrap_or(0.0);
+            (z, sigma)
+        });
         let csv = write_csv(&out.rows, &noise, seed, road_z);
         let file = format!("{}.csv", run.id);
         case.push_str(&format!(
@@ -781,7 +777,9 @@ pub fn generate_with(gen: &GenConfig, compute_strength: bool) -> Result<Generate
                 case.push_str(&format!("road = {{ file = {rf:?} }}\n"));
                 files.push((rf, r));
             }
-            (Some(_), RoadOutput::RoadZ | RoadOutput::Class) => case.push_str(&class_decl),
+            (Some(_), RoadOutput::RoadZ | RoadOutput::Class) => {
+                case.push_str(&format!("road = {{ iso_class = {:?} }}\n", run.road_class))
+            }
             (None, _) => case.push_str("road = { iso_class = \"flat\" }\n"),
         }
         files.push((file, csv));
@@ -874,7 +872,8 @@ fn write_csv(rows: &[Row], noise: &[f64; 7], seed: u64, road_z: Option<(&[f64], 
 struct RunOut {
     rows: Vec<Row>,
     road_csv: Option<String>,
-    /// The raw road under the contact point at every row, m (ISO roads only).
+    /// The raw road under the contact point at every row, m (ISO roads with
+    /// `road_output = "road_z"` only).
     road_z: Option<Vec<f64>>,
     /// abs_braking runs with a twin log: (Σ d², samples) by channel of the isolated signal
     /// against the windowed, input-matched effect-free twin ([`windowed_sums`]).
@@ -1300,8 +1299,7 @@ fn simulate_run(
     } else {
         None
     };
-    let road_z = road_csv
-        .is_some()
+    let road_z = (road_csv.is_some() && run.road_output == RoadOutput::RoadZ)
         .then(|| rec.rows.iter().map(|r| road.height(r[10])).collect());
     Ok(RunOut {
         rows: rec.rows,
