@@ -300,10 +300,19 @@ fn own_channels(id: EffectId) -> Vec<usize> {
 /// Whether an effect can show in this case at all.
 fn applicable(case: &Case, id: EffectId) -> bool {
     let sig = id.signature();
+    // Its channels must be compared in time somewhere (not on roads known by class only).
+    if !case
+        .runs
+        .iter()
+        .any(|r| super::compared_in_time(r) && sig.channels.iter().any(|ch| r.col(ch).is_some()))
+    {
+        return false;
+    }
     if sig.needs_motor {
         let any = case.runs.iter().any(|r| {
             r.col("T_motor")
                 .is_some_and(|x| x.iter().any(|v| v.abs() > 1.0))
+                && super::compared_in_time(r)
         });
         if !any {
             return false;
@@ -319,8 +328,9 @@ fn applicable(case: &Case, id: EffectId) -> bool {
     }
     if id == EffectId::BrakeLag
         && !case.runs.iter().any(|r| {
-            r.col("T_brake_cmd")
-                .is_some_and(|x| x.iter().any(|v| *v > 5.0))
+            super::compared_in_time(r)
+                && r.col("T_brake_cmd")
+                    .is_some_and(|x| x.iter().any(|v| *v > 5.0))
         })
     {
         return false;

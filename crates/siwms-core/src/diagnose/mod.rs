@@ -488,8 +488,12 @@ pub struct RunSummary {
     pub skew_s: BTreeMap<String, f64>,
     /// Indexes (sim, measured).
     pub indexes: BTreeMap<String, IndexPair>,
-    /// Vertical channels compared in PSD only (road unknown).
+    /// The road is known only by its ISO class (no profile): the run is not compared in time
+    /// on any channel (`W_ROAD_CLASS_ONLY`; see `compared_in_time`).
     pub vertical_statistical_only: bool,
+    /// Whether the run is compared with the replay in time (false for a road known only by
+    /// its class).
+    pub compared_in_time: bool,
     /// Gaps (t before, t after).
     pub gaps: Vec<(f64, f64)>,
 }
@@ -590,6 +594,17 @@ const VERTICAL: [&str; 4] = ["az_body", "Fz_tire", "z_susp", "az_axle"];
 
 fn statistical_only(run: &RunData) -> bool {
     matches!(run.road, RunRoad::Iso { seed: None, .. })
+}
+
+/// Whether `run` is compared with the replay in time. A road known only by
+/// its ISO class (no profile, no `road_z`, no seed) is replayed flat, and the road drives
+/// every channel: the vertical ones directly, ω and ax_body through the tyre load and, when
+/// braking, the ABS. On a seed-2034 null case replayed this way ω and ax_body were 18 % NRMSE
+/// off in braking (100× their noise in the wheel-hop band; a brake lag was named with a
+/// held-out shrink of 0.65), and ω 80× its noise in the wheel-hop band at constant speed.
+/// Such runs are therefore not compared in time on any channel (`W_ROAD_CLASS_ONLY`).
+pub(crate) fn compared_in_time(run: &RunData) -> bool {
+    !statistical_only(run)
 }
 
 /// Noise floor of a channel of the case: declared, else from quiet (cruise) segments.
@@ -917,7 +932,7 @@ pub(crate) fn analyse_run_with(
             sensors::apply_filter(&case.sensor(ch), dt, &sim.ch[k]),
         );
         let r = m.as_ref().and_then(|m| {
-            if stat && VERTICAL.contains(ch) {
+            if !compared_in_time(run) {
                 return None;
             }
             if *ch == "z_susp" {
@@ -959,7 +974,7 @@ pub(crate) fn analyse_run_with(
     }
     // Indexes over the braking phases.
     let mut idx = BTreeMap::new();
-    if run.manoeuvre == Manoeuvre::AbsBraking {
+    if run.manoeuvre == Manoeuvre::AbsBraking && !stat {
         let sel: Vec<usize> = (0..t.len())
             .filter(|i| (1..=3).contains(&phase[*i]))
             .collect();
@@ -968,7 +983,7 @@ pub(crate) fn analyse_run_with(
             let col = |name: &str| sensors::output_index(name).expect("output");
             let az_m = meas[col("az_body")].as_deref().map(pick);
             let ax_m = meas[col("ax_body")].as_deref().map(pick);
-            if let (Some(az), false) = (&az_m, stat) {
+            if let Some(az) = &az_m {
                 if let (Ok(s), Ok(m)) =
                     (indexes::rva(&pick(&simf[col("az_body")])), indexes::rva(az))
                 {
@@ -982,19 +997,17 @@ pub(crate) fn analyse_run_with(
                 }
             }
             if let Some(fz) = meas[col("Fz_tire")].as_deref().map(pick) {
-                if !stat {
-                    if let (Ok(s), Ok(m)) = (
-                        indexes::rtdl(&pick(&simf[col("Fz_tire")]), sim.w_static),
-                        indexes::rtdl(&fz, sim.w_static),
-                    ) {
-                        idx.insert(
-                            "rtdl".into(),
-                            IndexPair {
-                                sim: s,
-                                measured: m,
-                            },
-                        );
-                    }
+                if let (Ok(s), Ok(m)) = (
+                    indexes::rtdl(&pick(&simf[col("Fz_tire")]), sim.w_static),
+                    indexes::rtdl(&fz, sim.w_static),
+                ) {
+                    idx.insert(
+                        "rtdl".into(),
+                        IndexPair {
+                            sim: s,
+                            measured: m,
+                        },
+                    );
                 }
             }
             if let Some(ax) = &ax_m {
@@ -1051,6 +1064,7 @@ pub(crate) fn analyse_run_with(
             skew_s,
             indexes: idx,
             vertical_statistical_only: stat,
+            compared_in_time: compared_in_time(run),
             gaps: run.gaps.clone(),
         },
         series: RunSeries {
@@ -1098,7 +1112,7 @@ fn run_calibration(
     opts: &DiagnoseOptions,
     floors: &BTreeMap<String, NoiseFloor>,
 ) -> Result<Option<Calibration>> {
-    if opts.calibrate.is_empty() || case.runs.is_empty() {
+    if opts.calibrate.is_empty() || !case.runs.iter().any(compared_in_time) {
         return Ok(None);
     }
     let f = cal_residuals(case, opts, floors);
@@ -1107,7 +1121,11 @@ fn run_calibration(
         model_form_shift(case, opts, floors, &res).unwrap_or_else(|_| vec![0.0; res.theta.len()]);
     Ok(Some((
         res,
-        case.runs.iter().map(|r| r.id.clone()).collect(),
+        case.runs
+            .iter()
+            .filter(|r| compared_in_time(r))
+            .map(|r| r.id.clone())
+            .collect(),
         shift,
     )))
 }
@@ -1831,13 +1849,22 @@ pub fn markdown(r: &Report) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Diagnosis of `{}`\n", r.case);
     let _ = writeln!(s, "**Status: {}** (format {})\n", r.status, r.format);
+    let compared = r.runs.iter().filter(|x| x.compared_in_time).count();
     let _ = writeln!(
         s,
-        "Runs diagnosed: {}; refused: {}; reader issues: {}.\n",
+        "Runs diagnosed: {} (compared in time: {compared}); refused: {}; reader issues: {}.\n",
         r.runs.len(),
         r.refused.len(),
         r.issues.len()
     );
+    if compared == 0 && !r.runs.is_empty() {
+        let _ = writeln!(
+            s,
+            "**No run was compared in time**: every road is known only by its ISO class \
+             (`W_ROAD_CLASS_ONLY`). The status says nothing about the model; give the \
+             measured road profiles (road files or `road_z` columns).\n"
+        );
+    }
     if !r.refused.is_empty() {
         let _ = writeln!(s, "## Refused runs\n");
         for x in &r.refused {

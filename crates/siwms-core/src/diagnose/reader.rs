@@ -604,6 +604,23 @@ pub fn read_case(
                         }
                     }
                 }
+                if let RunRoad::Iso { class, seed: None } = &road {
+                    issues.push(issue(
+                        "W_ROAD_CLASS_ONLY",
+                        Severity::Warning,
+                        CASE_FILE,
+                        r.road.as_ref().map_or((0, 0), |x| at(x.span())),
+                        format!(
+                            "run `{id}`: the road is known only as ISO class {} (no road file, \
+                             no `road_z` column, no seed), and the road drives every channel \
+                             (the vertical ones directly, omega_wheel and ax_body through the \
+                             tyre load and the ABS): the run is read but not compared in time; \
+                             give the measured profile as `road = {{ file = \"road_<name>.csv\" }}` \
+                             or a `road_z` column",
+                            class.name()
+                        ),
+                    ));
+                }
                 runs.push(RunData {
                     id,
                     file: file.get_ref().clone(),

@@ -259,10 +259,16 @@ pub fn run_road(cfg: &Config, run: &RunData) -> Result<RoadProfile> {
     match &run.road {
         RunRoad::Flat => Ok(RoadProfile::flat()),
         RunRoad::Measured { x, z, .. } => RoadProfile::from_points(x, z, cfg.road.ds),
-        RunRoad::Iso { class, seed } => {
+        // A class without a seed gives the road's statistics, not its profile: a realisation
+        // of the class would be a wrong road, and the replay runs on the class's mean (flat).
+        RunRoad::Iso { seed: None, .. } => Ok(RoadProfile::flat()),
+        RunRoad::Iso {
+            class,
+            seed: Some(seed),
+        } => {
             let mut c = cfg.clone();
             c.scenario.road_class = RoadClass::Iso(*class);
-            c.scenario.road_seed = seed.unwrap_or(1);
+            c.scenario.road_seed = *seed;
             let v = run
                 .col("v_vehicle")
                 .map_or(20.0, |v| v.iter().fold(0.0f64, |m, x| m.max(*x)));

@@ -182,6 +182,54 @@ fn a_road_measured_in_time_replays_as_well_as_its_road_file() {
     }
 }
 
+/// A road known only by its ISO class is replayed flat, and the road drives every channel of
+/// the run: such a run is read, warned about at its `road` key, and not compared in time. A
+/// case of such runs alone is `none` with nothing compared (before: `unexplained` in ω and
+/// ax_body, 100× their noise, on a null case), and in a mixed case the other runs are
+/// diagnosed exactly as without it.
+#[test]
+fn a_road_known_only_by_its_class_is_not_compared_in_time() {
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..Default::default()
+    };
+    let all = small_case_toml("").replace("[[run]]", "[[run]]\nroad_output = \"class\"");
+    let (ca, _) = case_from(&all);
+    assert_eq!(ca.runs.len(), 3, "{:?}", ca.issues);
+    let warned: Vec<&reader::Issue> = ca
+        .issues
+        .iter()
+        .filter(|i| i.code == "W_ROAD_CLASS_ONLY")
+        .collect();
+    assert_eq!(warned.len(), 3, "{:?}", ca.issues);
+    assert!(warned
+        .iter()
+        .all(|i| i.file == "case.toml" && i.line > 0 && i.message.contains("road_z")));
+    let da = diagnose(&ca, &opts).unwrap();
+    assert_eq!(da.report.status, "none", "{:?}", da.report.localisation);
+    assert!(da.report.runs.iter().all(|r| !r.compared_in_time));
+    assert!(da.report.calibration.params.is_empty());
+    assert!(da.report.gap_before.per_channel.is_empty());
+    assert!(da.markdown.contains("No run was compared in time"));
+    // Mixed: the first run by class only, the others with their road files.
+    let mixed = small_case_toml("").replacen("[[run]]", "[[run]]\nroad_output = \"class\"", 1);
+    let (cm, _) = case_from(&mixed);
+    let mut without = cm.clone();
+    without.runs.remove(0);
+    let dm = diagnose(&cm, &opts).unwrap();
+    let dw = diagnose(&without, &opts).unwrap();
+    assert!(!dm.report.runs[0].compared_in_time && dm.report.runs[1].compared_in_time);
+    assert_eq!(
+        dm.report.calibration.training_runs,
+        dw.report.calibration.training_runs
+    );
+    assert_eq!(dm.report.status, dw.report.status);
+    for (ch, g) in &dw.report.gap_before.per_channel {
+        let m = &dm.report.gap_before.per_channel[ch];
+        assert_eq!((m.n, m.nrmse), (g.n, g.nrmse), "{ch}");
+    }
+}
+
 /// Diagnostic experiment: the reality without perturbation (`TDT`, `WIN` env overrides).
 #[test]
 #[ignore]
