@@ -604,39 +604,91 @@ pub fn read_case(
                         }
                     }
                 }
-                if let RunRoad::Iso { class, seed: None } = &road {
-                    issues.push(issue(
-                        "W_ROAD_CLASS_ONLY",
-                        Severity::Warning,
-                        CASE_FILE,
-                        r.road.as_ref().map_or((0, 0), |x| at(x.span())),
-                        format!(
-                            "run `{id}`: the road is known only as ISO class {} (no road file, \
-                             no `road_z` column, no seed), and the road drives every channel \
-                             (the vertical ones directly, omega_wheel and ax_body through the \
-                             tyre load and the ABS): the run is read but not compared in time; \
-                             give the measured profile as `road = {{ file = \"road_<name>.csv\" }}` \
-                             or a `road_z` column",
-                            class.name()
-                        ),
-                    ));
+                // A road file that ends before the run does: the samples after the contact
+                // leaves the profile are not diagnosed (the model would hold its end value).
+                let mut columns = columns;
+                if let (RunRoad::Measured { x, file: rf, .. }, false) = (&road, road_in_time) {
+                    let ci = |n| channel_index(n).expect("known channel");
+                    let x_end = x.last().copied().unwrap_or(0.0);
+                    let cut = match (columns[0].as_deref(), columns[ci("v_vehicle")].as_deref()) {
+                        (Some(t), Some(v)) => {
+                            let s = super::signal::cumulative_trapezoid(t, v);
+                            s.iter()
+                                .position(|si| *si > x_end - ROAD_END_MARGIN_M)
+                                .map(|i| (i, t[i], s.last().copied().unwrap_or(0.0)))
+                        }
+                        _ => None,
+                    };
+                    if let Some((i_end, t_end, travel)) = cut {
+                        let line = r.road.as_ref().map_or((0, 0), |x| at(x.span()));
+                        if i_end < MIN_SAMPLES {
+                            errs.push(issue(
+                                "E_ROAD_TOO_SHORT_FOR_RUN",
+                                Severity::Error,
+                                CASE_FILE,
+                                line,
+                                format!(
+                                    "run `{id}`: the road file `{rf}` ends at x = {x_end:.2} m, \
+                                     and the run travels {travel:.2} m: fewer than {MIN_SAMPLES} \
+                                     samples lie on the profile; give a profile that covers the run"
+                                ),
+                            ));
+                        } else {
+                            issues.push(issue(
+                                "W_ROAD_SHORT",
+                                Severity::Warning,
+                                CASE_FILE,
+                                line,
+                                format!(
+                                    "run `{id}`: the road file `{rf}` ends at x = {x_end:.2} m, \
+                                     and the run travels {travel:.2} m: the samples from \
+                                     t = {t_end:.3} s on (where the contact comes within \
+                                     {ROAD_END_MARGIN_M} m of the profile's end) are not diagnosed; \
+                                     give a profile that covers the run"
+                                ),
+                            ));
+                            for c in columns.iter_mut().flatten() {
+                                c.truncate(i_end);
+                            }
+                            gaps.retain(|g| g.1 < t_end);
+                        }
+                    }
                 }
-                runs.push(RunData {
-                    id,
-                    file: file.get_ref().clone(),
-                    manoeuvre: m,
-                    v0_mps: *v0.get_ref(),
-                    friction,
-                    lambda_star,
-                    surface: surface_name,
-                    road,
-                    motor_on: r.motor_on.unwrap_or(false),
-                    columns,
-                    gaps,
-                    road_in_time,
-                    body_ic: [0.0; 8],
-                });
-                continue;
+                if errs.is_empty() {
+                    if let RunRoad::Iso { class, seed: None } = &road {
+                        issues.push(issue(
+                            "W_ROAD_CLASS_ONLY",
+                            Severity::Warning,
+                            CASE_FILE,
+                            r.road.as_ref().map_or((0, 0), |x| at(x.span())),
+                            format!(
+                                "run `{id}`: the road is known only as ISO class {} (no road file, \
+                                 no `road_z` column, no seed), and the road drives every channel \
+                                 (the vertical ones directly, omega_wheel and ax_body through the \
+                                 tyre load and the ABS): the run is read but not compared in time; \
+                                 give the measured profile as `road = {{ file = \"road_<name>.csv\" }}` \
+                                 or a `road_z` column",
+                                class.name()
+                            ),
+                        ));
+                    }
+                    runs.push(RunData {
+                        id,
+                        file: file.get_ref().clone(),
+                        manoeuvre: m,
+                        v0_mps: *v0.get_ref(),
+                        friction,
+                        lambda_star,
+                        surface: surface_name,
+                        road,
+                        motor_on: r.motor_on.unwrap_or(false),
+                        columns,
+                        gaps,
+                        road_in_time,
+                        body_ic: [0.0; 8],
+                    });
+                    continue;
+                }
             }
         }
         refused.push(RefusedRun {
@@ -674,6 +726,15 @@ fn road_label(r: &RunRoad) -> String {
 /// Smallest spacing kept between the points of a road built from `road_z`, m (half the
 /// model's default road grid of 5 mm; at walking pace the samples crowd closer).
 pub const ROAD_Z_MIN_SPACING_M: f64 = 0.0025;
+
+/// Distance (m) the body's travel keeps from the end of a road file: the tyre ring sits behind
+/// the body (15 cm braking at 0.8 g on the hub compliance) and meets the road over a contact
+/// patch of about ±10 cm around it, so a body within this distance of the end may already
+/// have its contact on the held end value.
+pub const ROAD_END_MARGIN_M: f64 = 0.25;
+
+/// Fewest samples a run needs to be diagnosed (`E_TOO_SHORT`).
+pub const MIN_SAMPLES: usize = 50;
 
 /// The road profile (x, z) of a `road_z` column sampled in time, laid over the body's travel
 /// x = ∫ v_vehicle dt from the first sample (trapezoid; the replay's own travel), thinned by
@@ -923,11 +984,11 @@ pub fn parse_run_csv(text: &str, file: &str, v0_mps: Option<f64>) -> Parsed {
         ));
         return (None, issues, vec![]);
     }
-    if n < 50 {
+    if n < MIN_SAMPLES {
         issues.push(err(
             "E_TOO_SHORT",
             (0, 0),
-            format!("{n} samples: at least 50 are needed to diagnose a run"),
+            format!("{n} samples: at least {MIN_SAMPLES} are needed to diagnose a run"),
         ));
         return (None, issues, vec![]);
     }

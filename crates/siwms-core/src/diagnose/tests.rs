@@ -581,6 +581,64 @@ road = { file = "road_a.csv" }
         expect("E_COLUMN_EMPTY", CASE, Some(csv), Some(ROAD));
     }
 
+    /// 100 samples at 16.7 m/s travel 1.65 m. A profile that ends at 1.2 m covers the body
+    /// up to 0.95 m (`ROAD_END_MARGIN_M` = 0.25 m): 57 samples, the rest cut with a warning at
+    /// the `road` key (line 9); one that ends at 0.9 m leaves 39 samples, fewer than 50, and the run
+    /// is refused.
+    #[test]
+    fn a_road_file_shorter_than_the_run_cuts_the_run_or_refuses_it() {
+        let c = read(CASE, Some(good_csv()), Some("x,z\n-10,0\n0,0.001\n1.2,0\n")).unwrap();
+        assert_eq!(c.runs.len(), 1, "{:?}", c.issues);
+        assert_eq!(c.runs[0].t().len(), 57);
+        assert!(c.runs[0].columns.iter().flatten().all(|x| x.len() == 57));
+        let i = c.issues.iter().find(|i| i.code == "W_ROAD_SHORT").unwrap();
+        assert_eq!(
+            (i.file.as_str(), i.line, i.severity),
+            ("case.toml", 9, Severity::Warning)
+        );
+        assert!(
+            i.message.contains("1.20 m") && i.message.contains("t = 0.057 s"),
+            "{}",
+            i.message
+        );
+        let i = expect(
+            "E_ROAD_TOO_SHORT_FOR_RUN",
+            CASE,
+            Some(good_csv()),
+            Some("x,z\n-10,0\n0,0.001\n0.9,0\n"),
+        );
+        assert_eq!(i.line, 9);
+        // A profile that covers the run leaves it whole and says nothing.
+        let c = read(CASE, Some(good_csv()), Some(ROAD)).unwrap();
+        assert_eq!(c.runs[0].t().len(), 100);
+        assert!(c.issues.iter().all(|i| i.code != "W_ROAD_SHORT"));
+    }
+
+    #[test]
+    fn a_road_known_only_by_its_class_is_read_with_a_warning_at_its_road_key() {
+        let case = CASE.replace(
+            "road = { file = \"road_a.csv\" }",
+            "road = { iso_class = \"C\" }",
+        );
+        let c = read(&case, Some(good_csv()), None).unwrap();
+        assert_eq!(c.runs.len(), 1);
+        let i = c
+            .issues
+            .iter()
+            .find(|i| i.code == "W_ROAD_CLASS_ONLY")
+            .unwrap();
+        assert_eq!((i.line, i.severity), (9, Severity::Warning));
+        assert!(
+            i.message.contains("class C") && i.message.contains("road_z"),
+            "{}",
+            i.message
+        );
+        // With a seed the profile is known: no warning.
+        let seeded = case.replace("iso_class = \"C\"", "iso_class = \"C\", seed = 4");
+        let c = read(&seeded, Some(good_csv()), None).unwrap();
+        assert!(c.issues.iter().all(|i| i.code != "W_ROAD_CLASS_ONLY"));
+    }
+
     #[test]
     fn a_road_measured_in_time_becomes_the_profile_over_the_travel() {
         let case = CASE.replace(
