@@ -676,10 +676,31 @@ fn prepare(case: &Case, opts: &DiagnoseOptions) -> Result<(Option<Case>, Nominal
 /// the initial speed (about two time constants 1/(ζ ω_b) of the body mode with Table 2).
 pub const SETTLED_HISTORY_S: f64 = 0.4;
 
+/// Initial span (s) of a run without road history ([`lacks_road_history`]) whose vertical
+/// residuals are not compared (set to zero). The eight initial-state numbers of
+/// [`settle_initial_states`] settle the body and the wheel, not the tyre belt's and the
+/// bearing's tens of ms of ringing: on the seed-2034 null case c000 with its road files cut
+/// at x = 0 the first 30 ms held half of az_axle's residual energy (NRMSE 0.0245, with the
+/// road history 0.0109; from 30 ms on 0.0126, from 60 ms 0.0112) and made the case
+/// `unexplained` in the tyre-belt band of the cruise.
+pub const UNSETTLED_SKIP_S: f64 = 0.06;
+
 /// Shortest span of the initial-state fit of [`settle_initial_states`], s.
 pub const SETTLE_FIT_MIN_S: f64 = 0.5;
 /// How far into the braking the initial-state fit reaches, s.
 pub const SETTLE_FIT_AFTER_ONSET_S: f64 = 0.2;
+
+/// Whether the road of `run` starts too close behind the contact point for the pre-roll to
+/// settle the suspension ([`SETTLED_HISTORY_S`]): a road measured in time (`road_z`), or a
+/// road file that begins at x ≈ 0.
+pub(crate) fn lacks_road_history(run: &RunData) -> bool {
+    match &run.road {
+        RunRoad::Measured { x, .. } => {
+            -x.first().copied().unwrap_or(0.0) < SETTLED_HISTORY_S * run.v0_mps.max(0.1)
+        }
+        _ => false,
+    }
+}
 
 /// Unit perturbations of the initial vertical state for [`settle_initial_states`], in the
 /// order of [`RunData::body_ic`] (positions m, velocities m/s).
@@ -707,13 +728,7 @@ pub fn settle_initial_states(
     factors: &[(CalParam, f64)],
     opts: &DiagnoseOptions,
 ) -> Result<Option<Case>> {
-    let needs = |run: &RunData| {
-        let history = match &run.road {
-            RunRoad::Measured { x, .. } => -x.first().copied().unwrap_or(0.0),
-            _ => return false,
-        };
-        history < SETTLED_HISTORY_S * run.v0_mps.max(0.1)
-    };
+    let needs = lacks_road_history;
     if !case.runs.iter().any(needs) {
         return Ok(None);
     }
@@ -919,6 +934,7 @@ pub(crate) fn analyse_run_with(
     let t = run.t().to_vec();
     let dt = median_dt(&t);
     let stat = statistical_only(run);
+    let road_band = run.road_band_hz();
     let mut meas = Vec::new();
     let mut simf = Vec::new();
     let mut resid = Vec::new();
@@ -942,7 +958,21 @@ pub(crate) fn analyse_run_with(
                     *v += mm - ms;
                 }
             }
-            Some(m.iter().zip(&s).map(|(a, b)| a - b).collect::<Vec<f64>>())
+            let mut r: Vec<f64> = m.iter().zip(&s).map(|(a, b)| a - b).collect();
+            if let (true, Some(f)) = (VERTICAL.contains(ch), road_band) {
+                // Compared only in the band the road file resolves (`N_ROAD_COARSE`).
+                r = bandpass(&r, dt, 0.0, f);
+            }
+            if VERTICAL.contains(ch) && lacks_road_history(run) {
+                // Not compared: the tyre-belt and bearing transients of the unknown history.
+                let t_end = t[0] + UNSETTLED_SKIP_S;
+                for (ri, ti) in r.iter_mut().zip(&t) {
+                    if *ti < t_end {
+                        *ri = 0.0;
+                    }
+                }
+            }
+            Some(r)
         });
         meas.push(m);
         simf.push(s);

@@ -184,7 +184,52 @@ impl RunData {
     pub fn t(&self) -> &[f64] {
         self.columns[0].as_deref().expect("t is required")
     }
+
+    /// Median spacing (m) of a road file's points; None for any other road.
+    pub fn road_spacing_m(&self) -> Option<f64> {
+        match &self.road {
+            RunRoad::Measured { x, .. } if !self.road_in_time && x.len() >= 3 => {
+                let mut dx: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+                dx.sort_by(f64::total_cmp);
+                Some(dx[dx.len() / 2])
+            }
+            _ => None,
+        }
+    }
+
+    /// Highest |v_vehicle| of the run, m/s.
+    pub fn v_max(&self) -> f64 {
+        self.col("v_vehicle")
+            .map_or(0.0, |v| v.iter().fold(0.0f64, |m, x| m.max(x.abs())))
+    }
+
+    /// Median sample period, s.
+    pub fn median_period(&self) -> f64 {
+        let mut dt: Vec<f64> = self.t().windows(2).map(|w| w[1] - w[0]).collect();
+        dt.sort_by(f64::total_cmp);
+        dt.get(dt.len() / 2).copied().unwrap_or(1e-3)
+    }
+
+    /// The band (Hz) a coarse road file resolves: when the road's spatial Nyquist frequency
+    /// at the run's highest speed, f_n = v_max / (2 Δx) with Δx the median spacing of the
+    /// file, is below 90 % of the sampling Nyquist frequency, [`ROAD_BAND_FRACTION`] · f_n.
+    /// Between its points the profile is unknown (the replay interpolates linearly, and its
+    /// kinks are a road the tyre may never have met; at half the speed the same wavelengths
+    /// sit at half the frequency), so the vertical channels are compared only below this band.
+    /// None for a road file that resolves the sampled band (1 cm at 10 m/s and 1 kHz), and for
+    /// any other road (`road_z` is sampled with the run).
+    pub fn road_band_hz(&self) -> Option<f64> {
+        let f_n = self.v_max() / (2.0 * self.road_spacing_m()?);
+        (f_n > 0.0 && f_n < 0.9 * 0.5 / self.median_period()).then_some(ROAD_BAND_FRACTION * f_n)
+    }
 }
+
+/// Fraction of a road file's spatial Nyquist frequency (at the highest speed) up to which the
+/// vertical channels are compared ([`RunData::road_band_hz`]). On the seed-2034 null case c000
+/// with its 5 mm road files thinned to 5 cm, every channel compared at full band made az_axle
+/// 11× its signal in the bearing band, and three effect cases had a road enveloping or a
+/// bearing clearance named second.
+pub const ROAD_BAND_FRACTION: f64 = 0.5;
 
 /// A refused run.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -687,6 +732,28 @@ pub fn read_case(
                         road_in_time,
                         body_ic: [0.0; 8],
                     });
+                    let last = runs.last().expect("just pushed");
+                    if let (Some(f), Some(dx)) = (last.road_band_hz(), last.road_spacing_m()) {
+                        // The spacing that would resolve 90 % of the Nyquist band.
+                        let fine = last.v_max() * last.median_period() / 0.9;
+                        issues.push(issue(
+                            "N_ROAD_COARSE",
+                            Severity::Notice,
+                            CASE_FILE,
+                            r.road.as_ref().map_or((0, 0), |x| at(x.span())),
+                            format!(
+                                "run `{}`: the road file's points are {:.1} mm apart at up to \
+                                 {:.1} m/s: its vertical channels are compared below {} Hz \
+                                 only (a profile every {:.1} mm or closer is compared over the \
+                                 whole band)",
+                                last.id,
+                                1e3 * dx,
+                                last.v_max(),
+                                three_digits(f),
+                                1e3 * fine
+                            ),
+                        ));
+                    }
                     continue;
                 }
             }
@@ -732,6 +799,12 @@ pub const ROAD_Z_MIN_SPACING_M: f64 = 0.0025;
 /// patch of about ±10 cm around it, so a body within this distance of the end may already
 /// have its contact on the held end value.
 pub const ROAD_END_MARGIN_M: f64 = 0.25;
+
+/// `x` (> 0) with three significant digits.
+fn three_digits(x: f64) -> String {
+    let d = (2.0 - x.log10().floor()).clamp(0.0, 12.0) as usize;
+    format!("{x:.d$}")
+}
 
 /// Fewest samples a run needs to be diagnosed (`E_TOO_SHORT`).
 pub const MIN_SAMPLES: usize = 50;

@@ -62,6 +62,36 @@ pub(crate) fn case_from(gen: &str) -> (Case, Vec<(String, f64)>) {
     (case, out.truth)
 }
 
+/// [`case_from`] with every road file passed through `edit` (its CSV text) first.
+pub(crate) fn case_from_roads(gen: &str, edit: impl Fn(&str) -> String) -> Case {
+    let g = GenConfig::from_toml_str(gen).unwrap();
+    let out = generate(&g).unwrap();
+    let mut load = |name: &str| {
+        out.files.iter().find(|(n, _)| n == name).map(|(n, t)| {
+            if n.starts_with("road_") {
+                edit(t)
+            } else {
+                t.clone()
+            }
+        })
+    };
+    read_case(&out.files[0].1, &mut load).unwrap()
+}
+
+/// The points of a road file's CSV text that `keep(x)`, and every `step`-th of them.
+fn thin_road(text: &str, keep: impl Fn(f64) -> bool, step: usize) -> String {
+    let mut lines = text.lines();
+    let mut out = format!("{}\n", lines.next().unwrap());
+    for l in lines
+        .filter(|l| keep(l.split(',').next().unwrap().parse().unwrap()))
+        .step_by(step)
+    {
+        out.push_str(l);
+        out.push('\n');
+    }
+    out
+}
+
 fn print_report(r: &Report) {
     eprintln!("status {}", r.status);
     for c in r.gap_map.iter().take(8) {
@@ -230,6 +260,67 @@ fn a_road_known_only_by_its_class_is_not_compared_in_time() {
     }
 }
 
+/// Road files that begin at the contact point (no history for the pre-roll): the initial
+/// state is fitted, and the first `UNSETTLED_SKIP_S` of the vertical channels, where the
+/// tyre belt and the bearing still ring, are not compared. The null case stays `none`, with
+/// every channel's NRMSE close to that with the road history.
+#[test]
+fn road_files_without_history_settle_and_skip_the_first_instants() {
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..Default::default()
+    };
+    let gen = small_case_toml("");
+    let full = case_from_roads(&gen, |t| t.to_string());
+    let cut = case_from_roads(&gen, |t| thin_road(t, |x| x >= 0.0, 1));
+    assert!(cut.runs.iter().all(lacks_road_history));
+    assert!(!full.runs.iter().any(lacks_road_history));
+    let df = diagnose(&full, &opts).unwrap();
+    let dc = diagnose(&cut, &opts).unwrap();
+    assert_eq!(dc.report.status, "none", "{:?}", dc.report.localisation);
+    let mut worse = Vec::new();
+    for (ch, g) in &df.report.gap_before.per_channel {
+        let c = dc.report.gap_before.per_channel[ch].nrmse;
+        eprintln!("{ch}: NRMSE with history {:.4}, without {c:.4}", g.nrmse);
+        if c > 1.25 * g.nrmse + 0.002 {
+            worse.push(format!("{ch}: {c} against {}", g.nrmse));
+        }
+    }
+    assert!(worse.is_empty(), "{worse:?}");
+}
+
+/// A road file ten times coarser than the generator's (5 cm at 8–11 m/s and 1 kHz): the
+/// vertical channels are compared below the band it resolves (`N_ROAD_COARSE`), and the
+/// null case stays `none`.
+#[test]
+fn a_coarse_road_file_is_compared_in_the_band_it_resolves() {
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..Default::default()
+    };
+    let gen = small_case_toml("");
+    let coarse = case_from_roads(&gen, |t| thin_road(t, |_| true, 10));
+    for run in &coarse.runs {
+        let dx = run.road_spacing_m().unwrap();
+        assert!((dx - 0.05).abs() < 0.006, "{dx}");
+        let f = run.road_band_hz().unwrap();
+        let expect = reader::ROAD_BAND_FRACTION * run.v_max() / (2.0 * dx);
+        assert!((f - expect).abs() < 1e-9 && f < 0.5 * 450.0, "{f}");
+    }
+    let notices = coarse
+        .issues
+        .iter()
+        .filter(|i| i.code == "N_ROAD_COARSE")
+        .count();
+    assert_eq!(notices, coarse.runs.len());
+    let d = diagnose(&coarse, &opts).unwrap();
+    assert_eq!(d.report.status, "none", "{:?}", d.report.localisation);
+    // The generator's own files (5 mm) resolve the whole band.
+    let (fine, _) = case_from(&gen);
+    assert!(fine.runs.iter().all(|r| r.road_band_hz().is_none()));
+    assert!(fine.issues.iter().all(|i| i.code != "N_ROAD_COARSE"));
+}
+
 /// Diagnostic experiment: the reality without perturbation (`TDT`, `WIN` env overrides).
 #[test]
 #[ignore]
@@ -322,6 +413,16 @@ road = { file = "road_a.csv" }
 
     const ROAD: &str = "x,z\n-10,0\n0,0.001\n50,0\n";
 
+    /// A road every 5 mm from −10 m to 50 m: fine enough for the sampling (no notice).
+    fn fine_road() -> String {
+        let mut s = String::from("x,z\n");
+        for k in 0..=12_000 {
+            let x = -10.0 + 5e-3 * k as f64;
+            s.push_str(&format!("{x},{}\n", 1e-3 * (0.7 * x).sin()));
+        }
+        s
+    }
+
     fn read(case: &str, csv: Option<String>, road: Option<&str>) -> Result<Case, Vec<Issue>> {
         let mut load = |n: &str| match n {
             "r1.csv" => csv.clone(),
@@ -367,9 +468,20 @@ road = { file = "road_a.csv" }
 
     #[test]
     fn the_good_case_reads_without_issues() {
-        let c = read(CASE, Some(good_csv()), Some(ROAD)).unwrap();
+        let road = fine_road();
+        let c = read(CASE, Some(good_csv()), Some(&road)).unwrap();
         assert_eq!(c.runs.len(), 1);
         assert!(c.issues.is_empty(), "{:?}", c.issues);
+        // The three-point road is read too, and its spacing (10 m, 50 m) noticed.
+        let c = read(CASE, Some(good_csv()), Some(ROAD)).unwrap();
+        let codes: Vec<&str> = c.issues.iter().map(|i| i.code).collect();
+        assert_eq!(codes, ["N_ROAD_COARSE"]);
+        assert_eq!((c.issues[0].line, c.issues[0].column), (9, 8));
+        assert!(
+            c.issues[0].message.contains("below 0.0835 Hz"),
+            "{}",
+            c.issues[0].message
+        );
     }
 
     #[test]
