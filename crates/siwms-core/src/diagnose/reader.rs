@@ -320,6 +320,12 @@ fn issue(
     }
 }
 
+/// `text` without a leading UTF-8 byte-order mark (written by spreadsheet programs and
+/// `utf-8-sig` encoders; it is not part of the first header name).
+fn strip_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
+}
+
 /// Reads a case: `case_toml` is the text of case.toml, `load` returns the text of another file
 /// of the case folder by name (None when it does not exist). `Err` carries the issues when
 /// case.toml itself cannot be trusted (the whole case is refused).
@@ -327,6 +333,7 @@ pub fn read_case(
     case_toml: &str,
     load: &mut dyn FnMut(&str) -> Option<String>,
 ) -> Result<Case, Vec<Issue>> {
+    let case_toml = strip_bom(case_toml);
     let at = |sp: core::ops::Range<usize>| line_col(case_toml, sp.start);
     let raw: RawCase = toml::from_str(case_toml).map_err(|e| {
         let lc = e.span().map(at).unwrap_or((0, 0));
@@ -838,6 +845,7 @@ pub fn road_over_travel(x: &[f64], z: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
 
 /// Parses a road file `x,z` (x strictly increasing).
 pub fn parse_road(text: &str, file: &str) -> Result<(Vec<f64>, Vec<f64>), Issue> {
+    let text = strip_bom(text);
     let mut x = Vec::new();
     let mut z = Vec::new();
     let mut header = true;
@@ -924,6 +932,7 @@ type Parsed = (Option<Vec<Option<Vec<f64>>>>, Vec<Issue>, Vec<(f64, f64)>);
 
 /// Parses a run CSV; returns the columns (None when unusable), the issues and the gaps.
 pub fn parse_run_csv(text: &str, file: &str, v0_mps: Option<f64>) -> Parsed {
+    let text = strip_bom(text);
     let mut issues = Vec::new();
     let err = |code, lc, m: String| issue(code, Severity::Error, file, lc, m);
     let mut lines = text

@@ -484,6 +484,26 @@ road = { file = "road_a.csv" }
         );
     }
 
+    /// A UTF-8 byte-order mark (spreadsheet exports) before case.toml, a run file or a road
+    /// file is not part of the first name, and CRLF line ends are line ends.
+    #[test]
+    fn a_byte_order_mark_and_crlf_line_ends_are_read() {
+        let bom = |t: &str| format!("\u{feff}{t}");
+        let crlf = |t: &str| t.replace('\n', "\r\n");
+        let road = fine_road();
+        let plain = read(CASE, Some(good_csv()), Some(&road)).unwrap();
+        for (case, csv, road) in [
+            (bom(CASE), bom(&good_csv()), bom(&road)),
+            (crlf(CASE), crlf(&good_csv()), crlf(&road)),
+        ] {
+            let c = read(&case, Some(csv), Some(&road)).unwrap();
+            assert!(c.issues.is_empty(), "{:?}", c.issues);
+            assert_eq!(c.runs.len(), 1);
+            assert_eq!(c.runs[0].columns, plain.runs[0].columns);
+            assert_eq!(c.runs[0].road, plain.runs[0].road);
+        }
+    }
+
     #[test]
     fn missing_required_column() {
         let csv = good_csv().replace(
