@@ -488,9 +488,6 @@ pub struct RunSummary {
     pub skew_s: BTreeMap<String, f64>,
     /// Indexes (sim, measured).
     pub indexes: BTreeMap<String, IndexPair>,
-    /// The road is known only by its ISO class (no profile): the run is not compared in time
-    /// on any channel (`W_ROAD_CLASS_ONLY`; see `compared_in_time`).
-    pub vertical_statistical_only: bool,
     /// Whether the run is compared with the replay in time (false for a road known only by
     /// its class).
     pub compared_in_time: bool,
@@ -592,10 +589,6 @@ pub(crate) fn median_dt(t: &[f64]) -> f64 {
 
 const VERTICAL: [&str; 4] = ["az_body", "Fz_tire", "z_susp", "az_axle"];
 
-fn statistical_only(run: &RunData) -> bool {
-    matches!(run.road, RunRoad::Iso { seed: None, .. })
-}
-
 /// Whether `run` is compared with the replay in time. A road known only by
 /// its ISO class (no profile, no `road_z`, no seed) is replayed flat, and the road drives
 /// every channel: the vertical ones directly, ω and ax_body through the tyre load and, when
@@ -604,7 +597,7 @@ fn statistical_only(run: &RunData) -> bool {
 /// held-out shrink of 0.65), and ω 80× its noise in the wheel-hop band at constant speed.
 /// Such runs are therefore not compared in time on any channel (`W_ROAD_CLASS_ONLY`).
 pub(crate) fn compared_in_time(run: &RunData) -> bool {
-    !statistical_only(run)
+    !matches!(run.road, RunRoad::Iso { seed: None, .. })
 }
 
 /// Noise floor of a channel of the case: declared, else from quiet (cruise) segments.
@@ -933,8 +926,9 @@ pub(crate) fn analyse_run_with(
     };
     let t = run.t().to_vec();
     let dt = median_dt(&t);
-    let stat = statistical_only(run);
+    let compared = compared_in_time(run);
     let road_band = run.road_band_hz();
+    let unsettled = lacks_road_history(run);
     let mut meas = Vec::new();
     let mut simf = Vec::new();
     let mut resid = Vec::new();
@@ -948,7 +942,7 @@ pub(crate) fn analyse_run_with(
             sensors::apply_filter(&case.sensor(ch), dt, &sim.ch[k]),
         );
         let r = m.as_ref().and_then(|m| {
-            if !compared_in_time(run) {
+            if !compared {
                 return None;
             }
             if *ch == "z_susp" {
@@ -963,7 +957,7 @@ pub(crate) fn analyse_run_with(
                 // Compared only in the band the road file resolves (`N_ROAD_COARSE`).
                 r = bandpass(&r, dt, 0.0, f);
             }
-            if VERTICAL.contains(ch) && lacks_road_history(run) {
+            if VERTICAL.contains(ch) && unsettled {
                 // Not compared: the tyre-belt and bearing transients of the unknown history.
                 let t_end = t[0] + UNSETTLED_SKIP_S;
                 for (ri, ti) in r.iter_mut().zip(&t) {
@@ -1004,7 +998,7 @@ pub(crate) fn analyse_run_with(
     }
     // Indexes over the braking phases.
     let mut idx = BTreeMap::new();
-    if run.manoeuvre == Manoeuvre::AbsBraking && !stat {
+    if run.manoeuvre == Manoeuvre::AbsBraking && compared {
         let sel: Vec<usize> = (0..t.len())
             .filter(|i| (1..=3).contains(&phase[*i]))
             .collect();
@@ -1093,8 +1087,7 @@ pub(crate) fn analyse_run_with(
             phase_s,
             skew_s,
             indexes: idx,
-            vertical_statistical_only: stat,
-            compared_in_time: compared_in_time(run),
+            compared_in_time: compared,
             gaps: run.gaps.clone(),
         },
         series: RunSeries {

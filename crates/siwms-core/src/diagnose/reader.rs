@@ -203,13 +203,6 @@ impl RunData {
             .map_or(0.0, |v| v.iter().fold(0.0f64, |m, x| m.max(x.abs())))
     }
 
-    /// Median sample period, s.
-    pub fn median_period(&self) -> f64 {
-        let mut dt: Vec<f64> = self.t().windows(2).map(|w| w[1] - w[0]).collect();
-        dt.sort_by(f64::total_cmp);
-        dt.get(dt.len() / 2).copied().unwrap_or(1e-3)
-    }
-
     /// The band (Hz) a coarse road file resolves: when the road's spatial Nyquist frequency
     /// at the run's highest speed, f_n = v_max / (2 Δx) with Δx the median spacing of the
     /// file, is below 90 % of the sampling Nyquist frequency, [`ROAD_BAND_FRACTION`] · f_n.
@@ -220,7 +213,8 @@ impl RunData {
     /// any other road (`road_z` is sampled with the run).
     pub fn road_band_hz(&self) -> Option<f64> {
         let f_n = self.v_max() / (2.0 * self.road_spacing_m()?);
-        (f_n > 0.0 && f_n < 0.9 * 0.5 / self.median_period()).then_some(ROAD_BAND_FRACTION * f_n)
+        (f_n > 0.0 && f_n < 0.9 * 0.5 / super::median_dt(self.t()))
+            .then_some(ROAD_BAND_FRACTION * f_n)
     }
 }
 
@@ -742,7 +736,7 @@ pub fn read_case(
                     let last = runs.last().expect("just pushed");
                     if let (Some(f), Some(dx)) = (last.road_band_hz(), last.road_spacing_m()) {
                         // The spacing that would resolve 90 % of the Nyquist band.
-                        let fine = last.v_max() * last.median_period() / 0.9;
+                        let fine = last.v_max() * super::median_dt(last.t()) / 0.9;
                         issues.push(issue(
                             "N_ROAD_COARSE",
                             Severity::Notice,

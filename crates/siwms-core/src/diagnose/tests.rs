@@ -49,21 +49,16 @@ duration_s = 0.6
 }
 
 pub(crate) fn case_from(gen: &str) -> (Case, Vec<(String, f64)>) {
-    let g = GenConfig::from_toml_str(gen).unwrap();
-    let out = generate(&g).unwrap();
-    let files = out.files.clone();
-    let mut load = |name: &str| {
-        files
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, t)| t.clone())
-    };
-    let case = read_case(&out.files[0].1, &mut load).unwrap();
-    (case, out.truth)
+    generated_case(gen, |t| t.to_string())
 }
 
 /// [`case_from`] with every road file passed through `edit` (its CSV text) first.
 pub(crate) fn case_from_roads(gen: &str, edit: impl Fn(&str) -> String) -> Case {
+    generated_case(gen, edit).0
+}
+
+/// The case `gen` generates, its road files passed through `edit`, and the reality's truth.
+fn generated_case(gen: &str, edit: impl Fn(&str) -> String) -> (Case, Vec<(String, f64)>) {
     let g = GenConfig::from_toml_str(gen).unwrap();
     let out = generate(&g).unwrap();
     let mut load = |name: &str| {
@@ -75,7 +70,8 @@ pub(crate) fn case_from_roads(gen: &str, edit: impl Fn(&str) -> String) -> Case 
             }
         })
     };
-    read_case(&out.files[0].1, &mut load).unwrap()
+    let case = read_case(&out.files[0].1, &mut load).unwrap();
+    (case, out.truth)
 }
 
 /// The points of a road file's CSV text that `keep(x)`, and every `step`-th of them.
@@ -413,6 +409,14 @@ road = { file = "road_a.csv" }
 
     const ROAD: &str = "x,z\n-10,0\n0,0.001\n50,0\n";
 
+    /// `CASE` with the run's road `road` (a TOML inline table) instead of `road_a.csv`.
+    fn with_road(road: &str) -> String {
+        CASE.replace(
+            "road = { file = \"road_a.csv\" }",
+            &format!("road = {road}"),
+        )
+    }
+
     /// A road every 5 mm from −10 m to 50 m: fine enough for the sampling (no notice).
     fn fine_road() -> String {
         let mut s = String::from("x,z\n");
@@ -748,10 +752,7 @@ road = { file = "road_a.csv" }
 
     #[test]
     fn a_road_known_only_by_its_class_is_read_with_a_warning_at_its_road_key() {
-        let case = CASE.replace(
-            "road = { file = \"road_a.csv\" }",
-            "road = { iso_class = \"C\" }",
-        );
+        let case = with_road("{ iso_class = \"C\" }");
         let c = read(&case, Some(good_csv()), None).unwrap();
         assert_eq!(c.runs.len(), 1);
         let i = c
@@ -773,10 +774,7 @@ road = { file = "road_a.csv" }
 
     #[test]
     fn a_road_measured_in_time_becomes_the_profile_over_the_travel() {
-        let case = CASE.replace(
-            "road = { file = \"road_a.csv\" }",
-            "road = { iso_class = \"B\" }",
-        );
+        let case = with_road("{ iso_class = \"B\" }");
         // 16.7 m/s at 1 kHz: 16.7 mm of travel per sample; the elevation a ramp in x.
         let csv = with_column("road_z", |k| format!("{}", 1e-3 * (k as f64 * 16.7e-3)));
         let c = read(&case, Some(csv), None).unwrap();
