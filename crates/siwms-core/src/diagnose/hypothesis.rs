@@ -145,6 +145,8 @@ pub(crate) struct Fitter<'a> {
     opts: &'a DiagnoseOptions,
     /// Whitening σ per output channel (0: not used).
     sigma: [f64; 7],
+    /// Each channel's noise floor in whitened units (floor / σ; 0 where none is known).
+    noise_w: [f64; 7],
 }
 
 /// The current model: calibration factors and effects.
@@ -177,6 +179,7 @@ impl<'a> Fitter<'a> {
         floors: &BTreeMap<String, NoiseFloor>,
     ) -> Self {
         let mut sigma = [0.0; 7];
+        let mut noise_w = [0.0; 7];
         for (c, ch) in OUTPUTS.iter().enumerate() {
             let (mut e, mut n) = (0.0, 0usize);
             for a in analysed {
@@ -188,9 +191,15 @@ impl<'a> Fitter<'a> {
             if n > 0 {
                 let floor = floors.get(*ch).map_or(0.0, |f| f.rms);
                 sigma[c] = (e / n as f64).sqrt().max(floor).max(1e-12);
+                noise_w[c] = floor / sigma[c];
             }
         }
-        Self { case, opts, sigma }
+        Self {
+            case,
+            opts,
+            sigma,
+            noise_w,
+        }
     }
 
     /// Whitened residual of run `k` and its layout.
@@ -945,7 +954,7 @@ pub(crate) fn test_effects(
             if let Some(g) = &grid {
                 scored_runs.insert(s.id, g.active.clone());
             }
-            let heldout_shrink = lo.shrink_own();
+            let (heldout_shrink, affected_now) = lo.shrink_affected(&fitter.noise_w);
             let heldout_all = lo.shrink_all();
             // Parametric bootstrap of the linearised LR statistic under AR(4) noise.
             let old_cols: Vec<usize> = (0..np).filter(|q| !new_cols.contains(q)).collect();
@@ -1018,6 +1027,20 @@ pub(crate) fn test_effects(
             evidence.insert("screen_score".into(), s.score);
             evidence.insert("train_shrink".into(), 1.0 - e1 / e0.max(1e-300));
             evidence.insert("heldout_shrink_all_channels".into(), heldout_all);
+            evidence.insert("heldout_shrink_signature".into(), lo.shrink_own());
+            for c in 0..7 {
+                if lo.chan_n[c] > 0 && lo.chan[c][0] > 0.0 {
+                    let [before, after, change] = lo.chan[c];
+                    evidence.insert(
+                        format!("heldout_shrink.{}", OUTPUTS[c]),
+                        1.0 - after / before,
+                    );
+                    evidence.insert(
+                        format!("heldout_change_share.{}", OUTPUTS[c]),
+                        change / before,
+                    );
+                }
+            }
             evidence.insert("extrapolation_shrink".into(), lo.extrap);
             evidence.insert("folds_improved".into(), lo.folds_improved as f64);
             evidence.insert("folds_improved_own".into(), lo.folds_improved_own as f64);
@@ -1042,6 +1065,10 @@ pub(crate) fn test_effects(
                 id: s.id.id().into(),
                 params,
                 heldout_shrink,
+                affected_channels: affected_now
+                    .iter()
+                    .map(|&c| OUTPUTS[c].to_string())
+                    .collect(),
                 evidence,
                 accepted: Some(false),
                 step: Some(step),
@@ -1314,6 +1341,10 @@ struct Loro {
     folds_active: usize,
     /// Folds in all.
     folds: usize,
+    /// Per output channel, over the folds: Σ before², Σ after², Σ (after − before)².
+    chan: [[f64; 3]; 7],
+    /// Per output channel: samples summed in `chan`.
+    chan_n: [usize; 7],
 }
 
 impl Loro {
@@ -1345,7 +1376,54 @@ impl Loro {
         self.folds_improved += usize::from(a_all < b_all);
         self.folds_improved_own += usize::from(a_own < b_own);
         self.folds += 1;
+        let mut i = 0;
+        for (c, n) in &before.1 {
+            let (vb, va) = (&before.0[i..i + n], &after.0[i..i + n]);
+            let s = &mut self.chan[*c];
+            for (b, a) in vb.iter().zip(va) {
+                s[0] += b * b;
+                s[1] += a * a;
+                s[2] += (a - b) * (a - b);
+            }
+            self.chan_n[*c] += n;
+            i += n;
+        }
         (b_all, a_all)
+    }
+
+    /// The channels the fit visibly changes on the held-out folds: those where the change of
+    /// the prediction, rms over the folds' samples, reaches the channel's noise floor
+    /// (`noise_w`, whitened). These are the channels the effect affects in this case, found
+    /// from the data rather than from its a-priori signature: a strut friction that the
+    /// open-loop wheel carries into ω shows there, a UEMF perhaps on az_axle only.
+    fn visible_channels(&self, noise_w: &[f64; 7]) -> Vec<usize> {
+        (0..7)
+            .filter(|&c| {
+                self.chan_n[c] > 0
+                    && noise_w[c] > 0.0
+                    && (self.chan[c][2] / self.chan_n[c] as f64).sqrt() >= noise_w[c]
+            })
+            .collect()
+    }
+
+    /// Squared-error shrink on the channels `chs`.
+    fn shrink_on(&self, chs: &[usize]) -> f64 {
+        let (b, a) = chs.iter().fold((0.0, 0.0), |(b, a), &c| {
+            (b + self.chan[c][0], a + self.chan[c][1])
+        });
+        1.0 - a / b.max(1e-300)
+    }
+
+    /// The reported held-out shrink and the channels it is measured on: the
+    /// [visible](Loro::visible_channels) channels, or the signature's when the fit changes
+    /// none of them by the noise (an effect too weak to show, whose shrink is then near 0).
+    fn shrink_affected(&self, noise_w: &[f64; 7]) -> (f64, Vec<usize>) {
+        let vis = self.visible_channels(noise_w);
+        if vis.is_empty() {
+            (self.shrink_own(), Vec::new())
+        } else {
+            (self.shrink_on(&vis), vis)
+        }
     }
 
     fn shrink_own(&self) -> f64 {
@@ -1916,6 +1994,7 @@ mod tests {
                 params: BTreeMap::new(),
                 // The squared-error shrink is reported, not used for the decision.
                 heldout_shrink: -1.0,
+                affected_channels: vec![],
                 evidence,
                 accepted: None,
                 step: Some(0),
@@ -1963,6 +2042,7 @@ mod tests {
             id: "brake_lag".into(),
             params: BTreeMap::new(),
             heldout_shrink: 0.2,
+            affected_channels: vec![],
             evidence: r
                 .map(|r| BTreeMap::from([("delay_over_sample".to_string(), r)]))
                 .unwrap_or_default(),

@@ -404,8 +404,14 @@ pub struct EffectEntry {
     pub id: String,
     /// Parameters.
     pub params: BTreeMap<String, f64>,
-    /// Held-out shrink.
+    /// Held-out shrink, 1 − SSE_after/SSE_before on the held-out runs, on the
+    /// `affected_channels` (the signature's channels when that list is empty).
     pub heldout_shrink: f64,
+    /// The channels the held-out shrink is measured on: those where the fitted effect changes
+    /// the held-out prediction by at least the channel's noise rms. Empty: the effect's
+    /// signature channels (it changed none by that much).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub affected_channels: Vec<String>,
     /// Evidence.
     pub evidence: BTreeMap<String, f64>,
     /// Accepted (candidates only).

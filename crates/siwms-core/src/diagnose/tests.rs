@@ -957,6 +957,7 @@ fn accepted(id: &str) -> EffectEntry {
         id: id.into(),
         params: BTreeMap::new(),
         heldout_shrink: 0.5,
+        affected_channels: vec![],
         evidence: BTreeMap::new(),
         accepted: Some(true),
         step: Some(0),
