@@ -4,7 +4,7 @@
 //! informative prior, a documented signature (channels, bands, phases and wheel orders where it
 //! should show, and what it is confused with) and the experiment that tells it from its
 //! confusers. The forms here are deliberately the *simplest* defensible ones (first-order lag,
-//! smoothed Coulomb, a linear contact with clearance, ...): the synthetic reality of
+//! Dahl friction without Stribeck peak, a linear contact with clearance, ...): the synthetic reality of
 //! [`super::truth`] uses other forms (second-order lag, LuGre, Hertzian contact, ...), so that a
 //! test never fits the very equations that generated its data.
 //!
@@ -151,7 +151,13 @@ const P_BRAKE_LAG: [ParamSpec; 2] = [
     pspec("tau_s", "s", 1e-4, 0.3, Scale::Log),
     pspec("dead_time_s", "s", 0.0, 0.04, Scale::Linear),
 ];
-const P_SUSP_FRICTION: [ParamSpec; 1] = [pspec("f_c_n", "N", 2.0, 600.0, Scale::Log)];
+/// Strut friction: sliding force F_c and pre-sliding displacement d = F_c/σ0 of the Dahl form
+/// (d from 0.1 mm, where it is already the sharp Coulomb limit at the replay's step, to 5 mm,
+/// a compliant rubber-mounted strut).
+const P_SUSP_FRICTION: [ParamSpec; 2] = [
+    pspec("f_c_n", "N", 2.0, 600.0, Scale::Log),
+    pspec("presliding_m", "m", PRESLIDING_MIN_M, 5e-3, Scale::Log),
+];
 const P_DAMPER_ASYMMETRY: [ParamSpec; 1] = [pspec("ratio", "-", 0.2, 5.0, Scale::Log)];
 const P_BEARING_CLEARANCE: [ParamSpec; 2] = [
     pspec("clearance_m", "m", 2e-6, 1e-3, Scale::Log),
@@ -286,6 +292,7 @@ impl EffectId {
     pub fn default_others(self) -> &'static [f64] {
         match self {
             BrakeLag => &[0.005],
+            SuspFriction => &[5e-4],
             StaticEccentricity => &[0.0],
             BearingClearance => &[1.0],
             WheelSpeedQuantization => &[0.001],
@@ -405,7 +412,7 @@ impl EffectId {
     pub fn basis(self) -> &'static str {
         match self {
             BrakeLag => "first-order lag τ and dead time d between T_brake_cmd and the applied caliper torque",
-            SuspFriction => "smoothed Coulomb force F_c·tanh(v/5 mm/s) in parallel with the strut",
+            SuspFriction => "Dahl friction in parallel with the strut: bristle deflection ż = v − |v| z/d, force (F_c/d)·z (a spring of stiffness F_c/d while it sticks, F_c·sign(v) when it slides)",
             DamperAsymmetry => "bilinear damper: c_rebound/c_compression = ratio, mean c_sus",
             BearingClearance => "radial contact with clearance c: spring k_bear·δ_0/(δ_0 − c) on max(|δ| − c, 0), keeping the static load at the nominal deflection δ_0",
             StaticEccentricity => "rotating force m_e·ω² at the wheel angle + a per-run phase",
@@ -457,8 +464,8 @@ impl EffectValue {
 /// The plant-stage forms of a set of effects for one run, in plain numbers.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PlantAddons {
-    /// Coulomb strut friction F_c, N.
-    pub coulomb_n: Option<f64>,
+    /// Dahl strut friction.
+    pub friction: Option<DahlFriction>,
     /// Damper (compression, rebound) coefficients replacing c_sus, N·s/m.
     pub asym: Option<(f64, f64)>,
     /// Bearing contact with clearance.
@@ -472,8 +479,42 @@ pub struct PlantAddons {
     pub c_sus: f64,
 }
 
-/// Width of the velocity smoothing of the Coulomb and asymmetry forms, m/s.
+/// Width of the velocity smoothing of the damper asymmetry, m/s.
 pub const V_SMOOTH: f64 = 0.005;
+
+/// Smallest pre-sliding displacement of the library's strut friction, m. The bristle's time
+/// constant d/|v| is then 0.1 ms at 1 m/s of strut velocity, one replay step: RK4 stays stable
+/// (|λ|·dt < 2.78) up to 2.8 m/s.
+pub const PRESLIDING_MIN_M: f64 = 1e-4;
+
+/// The library's strut friction (Dahl's model): a bristle of deflection z (m, an extra state of
+/// the replay) between the strut's two ends,
+/// ż = v − |v| z / d,   F = (F_c / d) z,
+/// v = ż_ms − ż_s (compression positive). Sliding steadily, z → d·sign(v) and F → F_c·sign(v)
+/// (Coulomb); at a reversal the strut first rides a spring of stiffness σ0 = F_c/d over about d
+/// before it slides again (pre-sliding). No Stribeck peak and no bristle damping: the truth's
+/// LuGre form has both, so the library cannot match it exactly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DahlFriction {
+    /// Sliding force F_c, N.
+    pub f_c: f64,
+    /// Pre-sliding displacement d, m (≥ [`PRESLIDING_MIN_M`]).
+    pub d: f64,
+}
+
+impl DahlFriction {
+    /// Bristle rate ż (m/s) at strut velocity `v` (m/s) and deflection `z` (m).
+    #[inline]
+    pub fn rate(&self, v: f64, z: f64) -> f64 {
+        v - v.abs() * z / self.d
+    }
+
+    /// Friction force (N) at deflection `z` (m), added to F_sus.
+    #[inline]
+    pub fn force(&self, z: f64) -> f64 {
+        self.f_c / self.d * z
+    }
+}
 
 /// Largest clearance of the library form, as a fraction of the static bearing deflection: the
 /// contact stiffness k_bear·δ_0/(δ_0 − c) that keeps the static load is then 20 k_bear.
@@ -548,7 +589,7 @@ impl BearingContact {
 impl PlantAddons {
     /// Whether any plant-stage effect is present.
     pub fn any(&self) -> bool {
-        self.coulomb_n.is_some()
+        self.friction.is_some()
             || self.asym.is_some()
             || self.clearance.is_some()
             || self.imbalance.is_some()
@@ -570,7 +611,12 @@ impl PlantAddons {
         };
         for e in effects {
             match e.id {
-                SuspFriction => a.coulomb_n = Some(e.get("f_c_n", run)),
+                SuspFriction => {
+                    a.friction = Some(DahlFriction {
+                        f_c: e.get("f_c_n", run),
+                        d: e.get("presliding_m", run).max(PRESLIDING_MIN_M),
+                    })
+                }
                 DamperAsymmetry => {
                     let r = e.get("ratio", run).max(1e-3);
                     let c_comp = 2.0 * c_sus / (1.0 + r);
@@ -602,24 +648,34 @@ impl PlantAddons {
         a
     }
 
-    /// The extra forces at state `y` with the motor braking torque `t_motor` (N·m), the rotor
-    /// angle taken from the state.
+    /// The extra forces at plant state `y` and strut-friction bristle deflection `z_b` (m)
+    /// with the motor braking torque `t_motor` (N·m), the rotor angle taken from the state.
     #[inline]
-    pub fn forces(&self, y: &[f64; N], t_motor: f64) -> ExtraForces {
-        self.forces_at(y, t_motor, y[idx::TH_MR])
+    pub fn forces(&self, y: &[f64; N], z_b: f64, t_motor: f64) -> ExtraForces {
+        self.forces_at(y, z_b, t_motor, y[idx::TH_MR])
     }
 
-    /// The extra forces at state `y` with the motor braking torque `t_motor` (N·m) and the
-    /// rotor angle `theta` (rad) for the UEMF's stroke sequence.
+    /// Rate of the strut-friction bristle deflection `z_b` (m/s) at plant state `y`; 0 without
+    /// strut friction.
     #[inline]
-    pub fn forces_at(&self, y: &[f64; N], t_motor: f64, theta: f64) -> ExtraForces {
+    pub fn bristle_rate(&self, y: &[f64; N], z_b: f64) -> f64 {
+        self.friction.map_or(0.0, |fr| {
+            fr.rate(y[idx::Z_MS + idx::VEL] - y[idx::Z_S + idx::VEL], z_b)
+        })
+    }
+
+    /// The extra forces at plant state `y` and bristle deflection `z_b` (m) with the motor
+    /// braking torque `t_motor` (N·m) and the rotor angle `theta` (rad) for the UEMF's stroke
+    /// sequence.
+    #[inline]
+    pub fn forces_at(&self, y: &[f64; N], z_b: f64, t_motor: f64, theta: f64) -> ExtraForces {
         let mut f = ExtraForces::ZERO;
         if !self.any() {
             return f;
         }
         let v_rel = y[idx::Z_MS + idx::VEL] - y[idx::Z_S + idx::VEL];
-        if let Some(fc) = self.coulomb_n {
-            f.f_sus += fc * math::tanh(v_rel / V_SMOOTH);
+        if let Some(fr) = self.friction {
+            f.f_sus += fr.force(z_b);
         }
         if let Some((c_comp, c_reb)) = self.asym {
             // Compression: v_rel > 0 (z_susp grows).
@@ -848,18 +904,80 @@ mod tests {
     }
 
     #[test]
-    fn coulomb_form_saturates_at_its_force_and_opposes_motion() {
+    fn dahl_friction_slides_at_its_force_and_opposes_motion() {
         let a = PlantAddons {
-            coulomb_n: Some(80.0),
+            friction: Some(DahlFriction { f_c: 80.0, d: 5e-4 }),
             ..Default::default()
         };
         let mut y = state();
-        y[idx::Z_MS + idx::VEL] = 0.2; // compression
-        assert!((a.forces(&y, 0.0).f_sus - 80.0).abs() < 1e-9);
-        y[idx::Z_MS + idx::VEL] = -0.2;
-        assert!((a.forces(&y, 0.0).f_sus + 80.0).abs() < 1e-9);
-        y[idx::Z_MS + idx::VEL] = 0.0;
-        assert_eq!(a.forces(&y, 0.0).f_sus, 0.0);
+        // No deflection, no force: the strut is at rest on its bristle.
+        assert_eq!(a.forces(&y, 0.0, 0.0).f_sus, 0.0);
+        for v in [0.2, -0.2] {
+            y[idx::Z_MS + idx::VEL] = v; // compression > 0
+                                         // Sliding steadily: ż = 0 at z = d·sign(v), where the force is F_c·sign(v).
+            let z = 5e-4 * v.signum();
+            assert!(a.bristle_rate(&y, z).abs() < 1e-15);
+            assert!((a.forces(&y, z, 0.0).f_sus - 80.0 * v.signum()).abs() < 1e-9);
+            // From rest it deflects at the strut's own speed (sticks at first).
+            assert_eq!(a.bristle_rate(&y, 0.0), v);
+        }
+    }
+
+    /// Sinusoidal strut motion x = A sin ωt through the Dahl form (RK4 on the bristle alone):
+    /// the dissipated energy per cycle ∮F dx.
+    fn dahl_cycle_energy(fr: DahlFriction, amp: f64) -> (f64, f64) {
+        let w = core::f64::consts::TAU * 2.0;
+        let n = 20_000;
+        let dt = 3.0 * core::f64::consts::TAU / w / n as f64; // three cycles, keep the last
+        let v_at = |t: f64| amp * w * (w * t).cos();
+        let (mut z, mut e, mut f_max) = (0.0f64, 0.0, 0.0f64);
+        for k in 0..n {
+            let t = k as f64 * dt;
+            let r = |t: f64, z: f64| fr.rate(v_at(t), z);
+            let k1 = r(t, z);
+            let k2 = r(t + 0.5 * dt, z + 0.5 * dt * k1);
+            let k3 = r(t + 0.5 * dt, z + 0.5 * dt * k2);
+            let k4 = r(t + dt, z + dt * k3);
+            let z1 = z + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            if k >= 2 * n / 3 {
+                // ∮F dx, trapezoid in time.
+                e += 0.5 * (fr.force(z) * v_at(t) + fr.force(z1) * v_at(t + dt)) * dt;
+                f_max = f_max.max(fr.force(z1).abs());
+            }
+            z = z1;
+        }
+        (e, f_max)
+    }
+
+    #[test]
+    fn dahl_friction_dissipates_like_coulomb_over_large_strokes_and_is_elastic_over_small_ones() {
+        let fr = DahlFriction { f_c: 80.0, d: 2e-4 };
+        // A stroke of 100 d: the Coulomb loop 4 F_c A, less the pre-sliding corners (the force
+        // builds up over about d at each reversal: within 2·d/A).
+        let amp = 0.02;
+        let (e, f_max) = dahl_cycle_energy(fr, amp);
+        let coulomb = 4.0 * fr.f_c * amp;
+        assert!(
+            e < coulomb && e > coulomb * (1.0 - 2.0 * fr.d / amp),
+            "{e} vs {coulomb}"
+        );
+        assert!(
+            f_max <= fr.f_c * (1.0 + 1e-9) && f_max > 0.99 * fr.f_c,
+            "{f_max}"
+        );
+        // A stroke of d/20: a spring of stiffness F_c/d with a thin hysteresis loop.
+        let amp = fr.d / 20.0;
+        let (e, f_max) = dahl_cycle_energy(fr, amp);
+        let k = fr.f_c / fr.d;
+        assert!(
+            (f_max / (k * amp) - 1.0).abs() < 0.05,
+            "{f_max} vs {}",
+            k * amp
+        );
+        // Loop energy against the elastic energy stored at the peak, ½ k A²: a few per cent
+        // (Dahl: ΔE ≈ (4/3)(A/d) · k A² for A ≪ d).
+        let ratio = e / (0.5 * k * amp * amp);
+        assert!(ratio > 0.0 && ratio < 0.2, "{ratio}");
     }
 
     #[test]
@@ -874,9 +992,9 @@ mod tests {
         let mut y = state();
         let v = 0.3;
         y[idx::Z_MS + idx::VEL] = v;
-        let comp = c * v + a.forces(&y, 0.0).f_sus;
+        let comp = c * v + a.forces(&y, 0.0, 0.0).f_sus;
         y[idx::Z_MS + idx::VEL] = -v;
-        let reb = c * -v + a.forces(&y, 0.0).f_sus;
+        let reb = c * -v + a.forces(&y, 0.0, 0.0).f_sus;
         assert!((reb.abs() / comp - 3.0).abs() < 1e-6, "{comp} {reb}");
         assert!((0.5 * (comp + reb.abs()) / v - c).abs() < 1e-6);
     }
@@ -891,11 +1009,11 @@ mod tests {
         };
         let mut y = state();
         y[idx::Z_MR] = 2e-5; // well inside
-        let f = a.forces(&y, 0.0);
+        let f = a.forces(&y, 0.0, 0.0);
         // Total bearing force k·dz + extra ≈ 0 (up to the smoothing).
         assert!((k * 2e-5 + f.f_bv).abs() < 0.02 * k * 2e-5, "{}", f.f_bv);
         y[idx::Z_MR] = 5e-4; // well outside: k·(|δ| − c)
-        let f = a.forces(&y, 0.0);
+        let f = a.forces(&y, 0.0, 0.0);
         assert!((k * 5e-4 + f.f_bv - k * 4e-4).abs() < 1e-3 * k * 4e-4);
     }
 
@@ -911,7 +1029,7 @@ mod tests {
             let mut y = state();
             y[idx::Z_MR] = dz;
             y[idx::X_MR] = dx;
-            let f = a.forces(&y, 0.0);
+            let f = a.forces(&y, 0.0, 0.0);
             (k * dz + f.f_bv, k * dx + f.f_bl)
         };
         // The static load is carried at the nominal deflection: no extra force there.
@@ -937,9 +1055,9 @@ mod tests {
         };
         let mut y = state();
         y[idx::Z_MR] = d0 + h;
-        let up = k * (d0 + h) + b.forces(&y, 0.0).f_bv;
+        let up = k * (d0 + h) + b.forces(&y, 0.0, 0.0).f_bv;
         y[idx::Z_MR] = d0 - h;
-        let dn = k * (d0 - h) + b.forces(&y, 0.0).f_bv;
+        let dn = k * (d0 - h) + b.forces(&y, 0.0, 0.0).f_bv;
         let kz = (up - dn) / (2.0 * h);
         assert!(kz > 15.0 * k && kz < 21.0 * k, "{}", kz / k);
     }
@@ -953,7 +1071,7 @@ mod tests {
         let mut y = state();
         y[idx::TH_MR + idx::VEL] = 50.0;
         y[idx::TH_MR] = core::f64::consts::FRAC_PI_2;
-        let f = a.forces(&y, 0.0);
+        let f = a.forces(&y, 0.0, 0.0);
         assert!((f.rotor_z - 0.002 * 2500.0).abs() < 1e-9);
         assert!(f.rotor_x.abs() < 1e-9);
     }
@@ -973,7 +1091,7 @@ mod tests {
         };
         let mut y = state();
         y[idx::Z_MR] = 1e-5;
-        assert_eq!(a.forces(&y, 0.0).f_bv, 0.0);
+        assert_eq!(a.forces(&y, 0.0, 0.0).f_bv, 0.0);
         // Mid-stroke of phase 1 (β = 0): the whole pull is vertical, 2 k_u |T| e/(1 − e²/l_g²).
         let th = 0.5 * core::f64::consts::TAU / STROKES_PER_REV;
         assert_eq!(stroke_weight(th, 0.0), 1.0);

@@ -23,6 +23,25 @@ use crate::params::{Config, MotorMode, RoadClass};
 use crate::road::RoadProfile;
 use crate::simulate::build_road;
 use crate::vehicle::{idx, ExtraForces, Phase, Plant, N};
+
+/// State size of the replay: the plant's N states and the strut-friction bristle.
+const NA: usize = N + 1;
+/// Index of the strut-friction bristle deflection z_b (m) in the replay state
+/// ([`effects::DahlFriction`]; constant 0 without strut friction).
+const Z_BRISTLE: usize = N;
+
+/// The plant's part of a replay state.
+#[inline]
+fn plant_part(y: &[f64; NA]) -> &[f64; N] {
+    y.first_chunk::<N>().expect("N < NA")
+}
+
+/// The replay state of plant state `y` with relaxed friction bristles.
+fn augmented(y: &[f64; N]) -> [f64; NA] {
+    let mut out = [0.0; NA];
+    out[..N].copy_from_slice(y);
+    out
+}
 use crate::Result;
 
 /// A parameter the calibration may adjust, as a factor on its nominal value.
@@ -192,25 +211,28 @@ struct ReplaySys<'p, 'r, 'a> {
 
 impl ReplaySys<'_, '_, '_> {
     #[inline]
-    fn extra(&mut self, t: f64, y: &[f64; N]) -> ExtraForces {
+    fn extra(&mut self, t: f64, y: &[f64; N], z_b: f64) -> ExtraForces {
         if self.addons.uemf.is_some() {
             // Both on the sample grid: one hint serves the two lookups at the same t.
             let tm = self.inputs.motor(t, &mut self.hint_m);
             let th = self.inputs.angle(t, &mut self.hint_m, y[idx::TH_MR]);
-            self.addons.forces_at(y, tm, th)
+            self.addons.forces_at(y, z_b, tm, th)
         } else {
-            self.addons.forces(y, 0.0)
+            self.addons.forces(y, z_b, 0.0)
         }
     }
 }
 
-impl OdeSystem<N> for ReplaySys<'_, '_, '_> {
+impl OdeSystem<NA> for ReplaySys<'_, '_, '_> {
     #[inline]
-    fn rhs(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+    fn rhs(&mut self, t: f64, ya: &[f64; NA], dya: &mut [f64; NA]) {
+        let (y, z_b) = (plant_part(ya), ya[Z_BRISTLE]);
         let ph = self.inputs.phase(t, &mut self.hint);
-        let ex = self.extra(t, y);
+        let ex = self.extra(t, y, z_b);
+        let dy = dya.first_chunk_mut::<N>().expect("N < NA");
         self.plant
             .evaluate_extra(ph, t, y, &[0.0; crate::srm::N_PHASES], &ex, dy);
+        dya[Z_BRISTLE] = self.addons.bristle_rate(y, z_b);
     }
 }
 
@@ -221,12 +243,15 @@ struct PreRollSys<'p, 'r> {
     addons: PlantAddons,
 }
 
-impl OdeSystem<N> for PreRollSys<'_, '_> {
+impl OdeSystem<NA> for PreRollSys<'_, '_> {
     #[inline]
-    fn rhs(&mut self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
-        let ex = self.addons.forces(y, 0.0);
+    fn rhs(&mut self, t: f64, ya: &[f64; NA], dya: &mut [f64; NA]) {
+        let (y, z_b) = (plant_part(ya), ya[Z_BRISTLE]);
+        let ex = self.addons.forces(y, z_b, 0.0);
+        let dy = dya.first_chunk_mut::<N>().expect("N < NA");
         self.plant
             .evaluate_extra(self.phase, t, y, &[0.0; crate::srm::N_PHASES], &ex, dy);
+        dya[Z_BRISTLE] = self.addons.bristle_rate(y, z_b);
     }
 }
 
@@ -481,7 +506,7 @@ pub fn replay_with(
     };
     let method = Method::Rk4 { dt: opts.dt };
     // Pre-roll over the road behind x = 0.
-    let mut y = ic.y0;
+    let mut y = augmented(&ic.y0);
     let t_pre = opts
         .t_pre
         .min(((0.0 - road.s_min()) / v_m[0].max(0.1) - 0.05).max(0.0));
@@ -502,14 +527,14 @@ pub fn replay_with(
             phase: pre,
             addons,
         };
-        let out = integrate::integrate::<N, _, fn(f64, &[f64; N]) -> f64, _>(
+        let out = integrate::integrate::<NA, _, fn(f64, &[f64; NA]) -> f64, _>(
             &method,
             &mut sys,
             t[0] - t_pre,
             &y,
             t[0],
             None,
-            &mut |_s: &StepView<'_, N>| ControlFlow::Continue(()),
+            &mut |_s: &StepView<'_, NA>| ControlFlow::Continue(()),
         )?;
         y = out.y;
     }
@@ -572,7 +597,12 @@ pub fn replay_with(
         // not carry its lock into the next one.
         if opts.reset_slip {
             let mut dy = [0.0; N];
-            let s = plant.evaluate(inputs.phase(t0, &mut hint.clone()), t0, &y, &mut dy);
+            let s = plant.evaluate(
+                inputs.phase(t0, &mut hint.clone()),
+                t0,
+                plant_part(&y),
+                &mut dy,
+            );
             let v_t = y[idx::X_T + idx::VEL];
             let rw = s.r_e * y[idx::TH_T + idx::VEL];
             let floor = crate::tire::SLIP_SPEED_FLOOR;
@@ -589,16 +619,17 @@ pub fn replay_with(
         for i in idx::X_T..=idx::X_S {
             y[i] += dx;
         }
-        let record = |y: &[f64; N], tq: f64, hint: &mut usize, out: &mut SimOutputs| {
+        let record = |ya: &[f64; NA], tq: f64, hint: &mut usize, out: &mut SimOutputs| {
+            let (y, z_b) = (plant_part(ya), ya[Z_BRISTLE]);
             let mut dy = [0.0; N];
             let ph = inputs.phase(tq, hint);
             let ex = if addons.uemf.is_some() {
                 let mut h = *hint;
                 let tm = inputs.motor(tq, &mut h);
                 let th = inputs.angle(tq, &mut h, y[idx::TH_MR]);
-                addons.forces_at(y, tm, th)
+                addons.forces_at(y, z_b, tm, th)
             } else {
-                addons.forces(y, 0.0)
+                addons.forces(y, z_b, 0.0)
             };
             let s = plant.evaluate_extra(ph, tq, y, &[0.0; crate::srm::N_PHASES], &ex, &mut dy);
             let vals = super::sensors::plant_outputs(y, &dy, &s);
@@ -619,16 +650,16 @@ pub fn replay_with(
                 hint_m: i0,
             };
             let mut k = i0 + 1;
-            let mut yy = [0.0; N];
+            let mut yy = [0.0; NA];
             let mut rec_hint = i0;
-            let res = integrate::integrate::<N, _, fn(f64, &[f64; N]) -> f64, _>(
+            let res = integrate::integrate::<NA, _, fn(f64, &[f64; NA]) -> f64, _>(
                 &method,
                 &mut sys,
                 t0,
                 &y,
                 t_end,
                 None,
-                &mut |s: &StepView<'_, N>| {
+                &mut |s: &StepView<'_, NA>| {
                     while k < i1 && t[k] <= s.t1() + 1e-12 {
                         s.interpolate(t[k].min(s.t1()), &mut yy);
                         record(&yy, t[k], &mut rec_hint, &mut out);
@@ -643,8 +674,8 @@ pub fn replay_with(
                 k += 1;
             }
             y = res.y;
-            if plant.check_state(t_end, &y).is_err() {
-                y = ic.y0;
+            if plant.check_state(t_end, plant_part(&y)).is_err() {
+                y = augmented(&ic.y0);
             }
         }
     }
