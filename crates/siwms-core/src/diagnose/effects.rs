@@ -152,8 +152,7 @@ const P_BRAKE_LAG: [ParamSpec; 2] = [
     pspec("dead_time_s", "s", 0.0, 0.04, Scale::Linear),
 ];
 /// Strut friction: sliding force F_c and pre-sliding displacement d = F_c/σ0 of the Dahl form
-/// (d from 0.1 mm, where it is already the sharp Coulomb limit at the replay's step, to 5 mm,
-/// a compliant rubber-mounted strut).
+/// (d from 10 µm, the sharp Coulomb limit, to 5 mm, a compliant rubber-mounted strut).
 const P_SUSP_FRICTION: [ParamSpec; 2] = [
     pspec("f_c_n", "N", 2.0, 600.0, Scale::Log),
     pspec("presliding_m", "m", PRESLIDING_MIN_M, 5e-3, Scale::Log),
@@ -300,6 +299,16 @@ impl EffectId {
         }
     }
 
+    /// Further starts of the second parameter in the joint fit (a shape parameter whose cost
+    /// valley Gauss–Newton does not cross): the strut friction's pre-sliding length, from a
+    /// sharp (30 µm) and a compliant (3 mm) end besides the screened 0.5 mm.
+    pub fn shape_starts(self) -> &'static [f64] {
+        match self {
+            SuspFriction => &[3e-5, 3e-3],
+            _ => &[],
+        }
+    }
+
     /// Signature.
     pub fn signature(self) -> Signature {
         match self {
@@ -412,7 +421,7 @@ impl EffectId {
     pub fn basis(self) -> &'static str {
         match self {
             BrakeLag => "first-order lag τ and dead time d between T_brake_cmd and the applied caliper torque",
-            SuspFriction => "Dahl friction in parallel with the strut: bristle deflection ż = v − |v| z/d, force (F_c/d)·z (a spring of stiffness F_c/d while it sticks, F_c·sign(v) when it slides)",
+            SuspFriction => "Dahl friction in parallel with the strut: normalised bristle ṡ = (v − |v| s)/d, force F_c·s (a spring of stiffness F_c/d while it sticks, F_c·sign(v) when it slides)",
             DamperAsymmetry => "bilinear damper: c_rebound/c_compression = ratio, mean c_sus",
             BearingClearance => "radial contact with clearance c: spring k_bear·δ_0/(δ_0 − c) on max(|δ| − c, 0), keeping the static load at the nominal deflection δ_0",
             StaticEccentricity => "rotating force m_e·ω² at the wheel angle + a per-run phase",
@@ -482,37 +491,52 @@ pub struct PlantAddons {
 /// Width of the velocity smoothing of the damper asymmetry, m/s.
 pub const V_SMOOTH: f64 = 0.005;
 
-/// Smallest pre-sliding displacement of the library's strut friction, m. The bristle's time
-/// constant d/|v| is then 0.1 ms at 1 m/s of strut velocity, one replay step: RK4 stays stable
-/// (|λ|·dt < 2.78) up to 2.8 m/s.
-pub const PRESLIDING_MIN_M: f64 = 1e-4;
+/// Smallest pre-sliding displacement of the library's strut friction, m: at 10 µm the form is
+/// the sharp Coulomb limit for any strut motion the replay resolves.
+pub const PRESLIDING_MIN_M: f64 = 1e-5;
 
-/// The library's strut friction (Dahl's model): a bristle of deflection z (m, an extra state of
-/// the replay) between the strut's two ends,
-/// ż = v − |v| z / d,   F = (F_c / d) z,
-/// v = ż_ms − ż_s (compression positive). Sliding steadily, z → d·sign(v) and F → F_c·sign(v)
+/// The library's strut friction (Dahl's model): a bristle between the strut's two ends, of
+/// deflection z = s·d with the normalised deflection s (an extra state of the replay),
+/// ṡ = (v − |v| s) / d,   F = F_c s,
+/// v = ż_ms − ż_s (compression positive). Sliding steadily, s → sign(v) and F → F_c·sign(v)
 /// (Coulomb); at a reversal the strut first rides a spring of stiffness σ0 = F_c/d over about d
 /// before it slides again (pre-sliding). No Stribeck peak and no bristle damping: the truth's
 /// LuGre form has both, so the library cannot match it exactly.
+///
+/// The relaxation rate |v|/d is capped at 1/`t_min` ([`DahlFriction::resolved_at`]): a
+/// bristle that would settle within a fraction of the integration step settles in `t_min`
+/// instead. That changes nothing the step could resolve (the steady force is still F_c·sign(v),
+/// and at a reversal, where v passes through 0, the rate is |v|/d below the cap) and keeps RK4
+/// stable (|λ|·dt < 2.78) for any d and strut speed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DahlFriction {
     /// Sliding force F_c, N.
     pub f_c: f64,
     /// Pre-sliding displacement d, m (≥ [`PRESLIDING_MIN_M`]).
     pub d: f64,
+    /// Shortest relaxation time of the bristle, s (0: uncapped).
+    pub t_min: f64,
 }
 
 impl DahlFriction {
-    /// Bristle rate ż (m/s) at strut velocity `v` (m/s) and deflection `z` (m).
-    #[inline]
-    pub fn rate(&self, v: f64, z: f64) -> f64 {
-        v - v.abs() * z / self.d
+    /// The form with its relaxation time capped for an RK4 step `dt` (s): t_min = dt/2.
+    pub fn resolved_at(self, dt: f64) -> Self {
+        Self {
+            t_min: 0.5 * dt,
+            ..self
+        }
     }
 
-    /// Friction force (N) at deflection `z` (m), added to F_sus.
+    /// Rate ṡ (1/s) of the normalised bristle deflection `s` at strut velocity `v` (m/s).
     #[inline]
-    pub fn force(&self, z: f64) -> f64 {
-        self.f_c / self.d * z
+    pub fn rate(&self, v: f64, s: f64) -> f64 {
+        (v - v.abs() * s) / self.d.max(v.abs() * self.t_min)
+    }
+
+    /// Friction force (N) at the normalised deflection `s`, added to F_sus.
+    #[inline]
+    pub fn force(&self, s: f64) -> f64 {
+        self.f_c * s
     }
 }
 
@@ -615,6 +639,7 @@ impl PlantAddons {
                     a.friction = Some(DahlFriction {
                         f_c: e.get("f_c_n", run),
                         d: e.get("presliding_m", run).max(PRESLIDING_MIN_M),
+                        t_min: 0.0,
                     })
                 }
                 DamperAsymmetry => {
@@ -648,15 +673,23 @@ impl PlantAddons {
         a
     }
 
-    /// The extra forces at plant state `y` and strut-friction bristle deflection `z_b` (m)
-    /// with the motor braking torque `t_motor` (N·m), the rotor angle taken from the state.
+    /// The addons with the strut friction's relaxation capped for an RK4 step `dt` (s)
+    /// ([`DahlFriction::resolved_at`]).
+    pub fn resolved_at(mut self, dt: f64) -> Self {
+        self.friction = self.friction.map(|f| f.resolved_at(dt));
+        self
+    }
+
+    /// The extra forces at plant state `y` and normalised strut-friction bristle deflection
+    /// `z_b` (-) with the motor braking torque `t_motor` (N·m), the rotor angle taken from the
+    /// state.
     #[inline]
     pub fn forces(&self, y: &[f64; N], z_b: f64, t_motor: f64) -> ExtraForces {
         self.forces_at(y, z_b, t_motor, y[idx::TH_MR])
     }
 
-    /// Rate of the strut-friction bristle deflection `z_b` (m/s) at plant state `y`; 0 without
-    /// strut friction.
+    /// Rate (1/s) of the normalised strut-friction bristle deflection `z_b` at plant state `y`;
+    /// 0 without strut friction.
     #[inline]
     pub fn bristle_rate(&self, y: &[f64; N], z_b: f64) -> f64 {
         self.friction.map_or(0.0, |fr| {
@@ -664,7 +697,7 @@ impl PlantAddons {
         })
     }
 
-    /// The extra forces at plant state `y` and bristle deflection `z_b` (m) with the motor
+    /// The extra forces at plant state `y` and normalised bristle deflection `z_b` with the motor
     /// braking torque `t_motor` (N·m) and the rotor angle `theta` (rad) for the UEMF's stroke
     /// sequence.
     #[inline]
@@ -906,7 +939,11 @@ mod tests {
     #[test]
     fn dahl_friction_slides_at_its_force_and_opposes_motion() {
         let a = PlantAddons {
-            friction: Some(DahlFriction { f_c: 80.0, d: 5e-4 }),
+            friction: Some(DahlFriction {
+                f_c: 80.0,
+                d: 5e-4,
+                t_min: 0.0,
+            }),
             ..Default::default()
         };
         let mut y = state();
@@ -914,12 +951,13 @@ mod tests {
         assert_eq!(a.forces(&y, 0.0, 0.0).f_sus, 0.0);
         for v in [0.2, -0.2] {
             y[idx::Z_MS + idx::VEL] = v; // compression > 0
-                                         // Sliding steadily: ż = 0 at z = d·sign(v), where the force is F_c·sign(v).
-            let z = 5e-4 * v.signum();
-            assert!(a.bristle_rate(&y, z).abs() < 1e-15);
-            assert!((a.forces(&y, z, 0.0).f_sus - 80.0 * v.signum()).abs() < 1e-9);
-            // From rest it deflects at the strut's own speed (sticks at first).
-            assert_eq!(a.bristle_rate(&y, 0.0), v);
+                                         // Sliding steadily: ṡ = 0 at s = sign(v), where the force is F_c·sign(v).
+            let s = v.signum();
+            assert!(a.bristle_rate(&y, s).abs() < 1e-15);
+            assert!((a.forces(&y, s, 0.0).f_sus - 80.0 * v.signum()).abs() < 1e-9);
+            // From rest the bristle deflects at the strut's own speed (it sticks at first):
+            // ż = d·ṡ = v, a spring F_c/d.
+            assert!((5e-4 * a.bristle_rate(&y, 0.0) - v).abs() < 1e-15);
         }
     }
 
@@ -930,28 +968,32 @@ mod tests {
         let n = 20_000;
         let dt = 3.0 * core::f64::consts::TAU / w / n as f64; // three cycles, keep the last
         let v_at = |t: f64| amp * w * (w * t).cos();
-        let (mut z, mut e, mut f_max) = (0.0f64, 0.0, 0.0f64);
+        let (mut s, mut e, mut f_max) = (0.0f64, 0.0, 0.0f64);
         for k in 0..n {
             let t = k as f64 * dt;
-            let r = |t: f64, z: f64| fr.rate(v_at(t), z);
-            let k1 = r(t, z);
-            let k2 = r(t + 0.5 * dt, z + 0.5 * dt * k1);
-            let k3 = r(t + 0.5 * dt, z + 0.5 * dt * k2);
-            let k4 = r(t + dt, z + dt * k3);
-            let z1 = z + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+            let r = |t: f64, s: f64| fr.rate(v_at(t), s);
+            let k1 = r(t, s);
+            let k2 = r(t + 0.5 * dt, s + 0.5 * dt * k1);
+            let k3 = r(t + 0.5 * dt, s + 0.5 * dt * k2);
+            let k4 = r(t + dt, s + dt * k3);
+            let s1 = s + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
             if k >= 2 * n / 3 {
                 // ∮F dx, trapezoid in time.
-                e += 0.5 * (fr.force(z) * v_at(t) + fr.force(z1) * v_at(t + dt)) * dt;
-                f_max = f_max.max(fr.force(z1).abs());
+                e += 0.5 * (fr.force(s) * v_at(t) + fr.force(s1) * v_at(t + dt)) * dt;
+                f_max = f_max.max(fr.force(s1).abs());
             }
-            z = z1;
+            s = s1;
         }
         (e, f_max)
     }
 
     #[test]
     fn dahl_friction_dissipates_like_coulomb_over_large_strokes_and_is_elastic_over_small_ones() {
-        let fr = DahlFriction { f_c: 80.0, d: 2e-4 };
+        let fr = DahlFriction {
+            f_c: 80.0,
+            d: 2e-4,
+            t_min: 0.0,
+        };
         // A stroke of 100 d: the Coulomb loop 4 F_c A, less the pre-sliding corners (the force
         // builds up over about d at each reversal: within 2·d/A).
         let amp = 0.02;
@@ -978,6 +1020,32 @@ mod tests {
         // (Dahl: ΔE ≈ (4/3)(A/d) · k A² for A ≪ d).
         let ratio = e / (0.5 * k * amp * amp);
         assert!(ratio > 0.0 && ratio < 0.2, "{ratio}");
+    }
+
+    #[test]
+    fn dahl_relaxation_is_capped_at_half_a_step_without_changing_the_sliding_force() {
+        let dt = 1e-4;
+        let fr = DahlFriction {
+            f_c: 50.0,
+            d: PRESLIDING_MIN_M,
+            t_min: 0.0,
+        }
+        .resolved_at(dt);
+        for v in [-2.0, -0.3, 0.3, 2.0] {
+            // Linear in s: the eigenvalue is the slope −|v|/max(d, |v| t_min).
+            let lambda = fr.rate(v, 1.0) - fr.rate(v, 0.0);
+            assert!(lambda < 0.0 && -lambda * dt <= 2.0 + 1e-12, "{v}: {lambda}");
+            assert_eq!(fr.rate(v, v.signum()), 0.0);
+            assert_eq!(fr.force(v.signum()), 50.0 * v.signum());
+        }
+        // At a reversal (v → 0) the cap does not act: the pre-sliding spring is F_c/d.
+        let v = 1e-3;
+        assert!((fr.rate(v, 0.0) * fr.d - v).abs() < 1e-15);
+        // Over a large stroke the capped form still dissipates the Coulomb loop.
+        let amp = 0.01;
+        let (e, _) = dahl_cycle_energy(fr, amp);
+        let coulomb = 4.0 * fr.f_c * amp;
+        assert!((e / coulomb - 1.0).abs() < 0.01, "{e} vs {coulomb}");
     }
 
     #[test]

@@ -906,6 +906,34 @@ pub(crate) fn test_effects(
                     }
                 }
             }
+            // Effects with a shape parameter (the strut friction's pre-sliding length) are also
+            // fitted from the other ends of that parameter's range, at the fitted main value:
+            // Gauss–Newton does not cross the flat valley between a compliant and a sharp
+            // friction, and the screening only varies the main parameter.
+            if grid.is_none() {
+                for &v in s.id.shape_starts() {
+                    let Some(main) = fit.as_ref().map(|x| {
+                        let m = hyp.unpack(&opts.calibrate, &x.1.theta);
+                        m.effects.iter().find(|e| e.id == s.id).map(|e| e.values[0])
+                    }) else {
+                        break;
+                    };
+                    let mut ev = s.start.clone();
+                    if let Some(m) = main {
+                        ev.values[0] = m;
+                    }
+                    ev.values[1] = v;
+                    let mut st = model.clone();
+                    st.effects.push(ev);
+                    let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
+                    if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
+                        let e = super::signal::energy(&r.residual);
+                        if none_or(fit.as_ref(), |x| e < x.0) {
+                            fit = Some((e, r, sp));
+                        }
+                    }
+                }
+            }
             let Some((e1, res, specs)) = fit else {
                 continue;
             };

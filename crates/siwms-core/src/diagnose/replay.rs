@@ -26,7 +26,7 @@ use crate::vehicle::{idx, ExtraForces, Phase, Plant, N};
 
 /// State size of the replay: the plant's N states and the strut-friction bristle.
 const NA: usize = N + 1;
-/// Index of the strut-friction bristle deflection z_b (m) in the replay state
+/// Index of the strut-friction bristle's normalised deflection s (-) in the replay state
 /// ([`effects::DahlFriction`]; constant 0 without strut friction).
 const Z_BRISTLE: usize = N;
 
@@ -483,7 +483,8 @@ pub fn replay_with(
         cfg.vehicle.k_bear,
         plant.bearing_sag,
         cfg.motor.params.l_g,
-    );
+    )
+    .resolved_at(opts.dt);
     let n = t.len();
     // Travelled distance ∫v dt (trapezoid) from t[0].
     let s_m = cumulative_trapezoid(t, v_m);
