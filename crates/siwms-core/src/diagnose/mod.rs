@@ -1952,7 +1952,7 @@ pub fn markdown(r: &Report) -> String {
     } else {
         let _ = writeln!(
             s,
-            "| step | effect | accepted | parameters | held-out shrink (affected ch.) | held-out shrink (all) | ΔBIC | p (Holm) | folds improved (affected / all) |\n|---|---|---|---|---|---|---|---|---|"
+            "| step | effect | accepted | parameters | held-out shrink (affected ch.) | held-out shrink (all) | ΔBIC | p (Holm) | folds improved (signature / all) |\n|---|---|---|---|---|---|---|---|---|"
         );
         for c in &r.candidates {
             let params: Vec<String> = c
@@ -1982,6 +1982,14 @@ pub fn markdown(r: &Report) -> String {
             );
         }
         s.push('\n');
+        for c in r.effects.iter().filter(|c| !c.affected_channels.is_empty()) {
+            let _ = writeln!(
+                s,
+                "- `{}`: held-out shrink on {} (the channels it changes by at least their noise)",
+                c.id,
+                c.affected_channels.join(", ")
+            );
+        }
         for c in r
             .candidates
             .iter()
