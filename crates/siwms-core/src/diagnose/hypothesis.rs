@@ -912,15 +912,13 @@ pub(crate) fn test_effects(
             // friction, and the screening only varies the main parameter.
             if grid.is_none() {
                 for &v in s.id.shape_starts() {
-                    let Some(main) = fit.as_ref().map(|x| {
-                        let m = hyp.unpack(&opts.calibrate, &x.1.theta);
-                        m.effects.iter().find(|e| e.id == s.id).map(|e| e.values[0])
-                    }) else {
+                    let Some(best) = fit.as_ref() else {
                         break;
                     };
                     let mut ev = s.start.clone();
-                    if let Some(m) = main {
-                        ev.values[0] = m;
+                    let m = hyp.unpack(&opts.calibrate, &best.1.theta);
+                    if let Some(e) = m.effects.iter().find(|e| e.id == s.id) {
+                        ev.values[0] = e.values[0];
                     }
                     ev.values[1] = v;
                     let mut st = model.clone();
