@@ -611,6 +611,13 @@ impl BearingContact {
 }
 
 impl PlantAddons {
+    /// Whether an effect needs the rotor angle coherent over the whole run (the UEMF's stroke
+    /// sequence, the imbalance's once-per-revolution phase): the replay then supplies the
+    /// measured angle ∫ω dt, since its own angle drifts by the open-loop ω error of every window.
+    pub fn needs_angle(&self) -> bool {
+        self.imbalance.is_some() || self.uemf.is_some()
+    }
+
     /// Whether any plant-stage effect is present.
     pub fn any(&self) -> bool {
         self.friction.is_some()
@@ -699,7 +706,7 @@ impl PlantAddons {
 
     /// The extra forces at plant state `y` and normalised bristle deflection `z_b` with the motor
     /// braking torque `t_motor` (N·m) and the rotor angle `theta` (rad) for the UEMF's stroke
-    /// sequence.
+    /// sequence and the imbalance's phase.
     #[inline]
     pub fn forces_at(&self, y: &[f64; N], z_b: f64, t_motor: f64, theta: f64) -> ExtraForces {
         let mut f = ExtraForces::ZERO;
@@ -725,7 +732,7 @@ impl PlantAddons {
         }
         if let Some((me, phase)) = self.imbalance {
             let w = y[idx::TH_MR + idx::VEL];
-            let (s, c) = math::sin_cos(y[idx::TH_MR] + phase);
+            let (s, c) = math::sin_cos(theta + phase);
             let a = me * w * w;
             f.rotor_x += a * c;
             f.rotor_z += a * s;

@@ -28,7 +28,9 @@ use super::effects::{EffectId, EffectValue, ParamSpec};
 use super::reader::{Case, RunRoad};
 use super::replay::CalParam;
 use super::sensors::{Gaussian, OUTPUTS};
-use super::{analyse_run_with, Analysed, DiagnoseOptions, EffectEntry, NoiseFloor};
+use super::{
+    analyse_run_with, Analysed, BasinKind, BasinMove, DiagnoseOptions, EffectEntry, NoiseFloor,
+};
 use crate::Result;
 
 /// Settings of the effect tests.
@@ -541,6 +543,8 @@ pub(crate) struct Outcome {
     pub screening: BTreeMap<String, f64>,
     /// The same on each effect's own signature channels.
     pub screening_own: BTreeMap<String, f64>,
+    /// Moves of the null or current model to a better point of its own (oldest first).
+    pub basin_moves: Vec<BasinMove>,
 }
 
 /// AR(p) coefficients and innovation σ by Levinson–Durbin on the autocorrelation.
@@ -647,595 +651,678 @@ pub(crate) fn test_effects(
         d.sort_by(f64::total_cmp);
         d.get(d.len() / 2).copied().unwrap_or(1e-3)
     };
-    let mut model = Model {
+    // Where the null refit starts: the calibration, or a better nominal point a joint fit found.
+    let mut null_start = Model {
         factors: factors.to_vec(),
         effects: vec![],
     };
-    let mut out = Outcome::default();
-    let mut r0 = fitter.resid(&model)?;
-    // The null refit: the nominal parameters alone, with the objective and the budget of the
-    // joint fits (plain least squares on all runs; the calibration before used a Huber loss
-    // on its training runs). Without it the joint fit's own improvement of the nominal
-    // parameters was credited to whichever effect it carried: on a seed-2027 progressive-spring
-    // case, a static eccentricity, a damper ratio of 1.04 and a brake lag at its lower bound
-    // each "removed" 25 % of the held-out residual.
-    if !opts.calibrate.is_empty() {
-        let hyp0 = Hyp {
-            ids: vec![],
-            n_nominal: opts.calibrate.len(),
-            n_runs,
+    let mut moves: Vec<BasinMove> = Vec::new();
+    'selection: loop {
+        let mut model = null_start.clone();
+        let mut out = Outcome {
+            basin_moves: moves.clone(),
+            ..Outcome::default()
         };
-        let specs0 = hyp0.specs(&opts.calibrate, &model, &opts.cal);
-        let f0 = |theta: &[f64]| -> Result<Vec<f64>> {
-            let m = hyp0.unpack(&opts.calibrate, theta);
-            Ok(fitter.resid(&m)?.into_iter().flat_map(|(v, _)| v).collect())
-        };
-        let cal = CalOptions {
-            max_iters: h.fit_iters,
-            ..opts.cal
-        };
-        if let Ok(res) = calibrate_spec(&f0, &specs0, &cal) {
-            let m = hyp0.unpack(&opts.calibrate, &res.theta);
-            if let Ok(r) = fitter.resid(&m) {
-                if sse(&r) < sse(&r0) {
-                    model = m;
-                    r0 = r;
-                }
-            }
-        }
-    }
-    let ids: Vec<EffectId> = EffectId::ALL
-        .iter()
-        .copied()
-        .filter(|id| applicable(case, *id))
-        .collect();
-    let m_tests = ids.len().max(1);
-    let n_total: usize = r0.iter().map(|(v, _)| v.len()).sum();
-    let all_res: Vec<f64> = r0.iter().flat_map(|(v, _)| v.iter().copied()).collect();
-    let infl = super::calibrate::ess_inflation(&all_res).max(1.0);
-    let n_eff = (n_total as f64 / infl).max(10.0);
-    let steps = forced.map_or(h.max_effects, |f| f.len());
-    for step in 0..steps {
-        let e0 = sse(&r0);
-        // 1. Screening.
-        let mut screens: Vec<Screen> = Vec::new();
-        for id in ids.iter().copied() {
-            if model.effects.iter().any(|e| e.id == id) {
-                continue;
-            }
-            if forced.is_some_and(|f| f[step] != id) {
-                continue;
-            }
-            let mut best: Option<Screen> = None;
-            let mut best_grid: Option<(f64, EffectValue)> = None;
-            let own = own_channels(id);
-            let e0_own = sse_channels(&r0, &own);
-            let mut best_own: Option<(f64, EffectValue)> = None;
-            let mut last_phase: Vec<f64> = vec![];
-            for &g in id.screen_grid() {
-                // A strength at which the replay fails (diverges) scores nothing.
-                let (ev, r_g) = if EffectValue::run_specs(id).is_empty() {
-                    let ev = screen_value(id, g, n_runs, &[]);
-                    let mut m = model.clone();
-                    m.effects.push(ev.clone());
-                    match fitter.resid(&m) {
-                        Ok(r) => (ev, r),
-                        Err(_) => continue,
-                    }
-                } else {
-                    // Per-run phase: the best of four for each run.
-                    let phases = [0.0, 0.5, 1.0, -0.5].map(|f| f * core::f64::consts::PI);
-                    let mut best_k: Vec<Option<(f64, f64, RunResid)>> = vec![None; n_runs];
-                    for ph in phases {
-                        let ev = screen_value(id, g, n_runs, &vec![ph; n_runs]);
-                        let mut m = model.clone();
-                        m.effects.push(ev);
-                        let Ok(r) = fitter.resid(&m) else {
-                            continue;
-                        };
-                        for (k, rk) in r.into_iter().enumerate() {
-                            let e = super::signal::energy(&rk.0);
-                            if none_or(best_k[k].as_ref(), |b| e < b.0) {
-                                best_k[k] = Some((e, ph, rk));
-                            }
-                        }
-                    }
-                    if best_k.iter().any(|b| b.is_none()) {
-                        continue;
-                    }
-                    let best_k: Vec<(f64, f64, RunResid)> = best_k.into_iter().flatten().collect();
-                    let ph: Vec<f64> = best_k.iter().map(|x| x.1).collect();
-                    (
-                        screen_value(id, g, n_runs, &ph),
-                        best_k.into_iter().map(|x| x.2).collect(),
-                    )
-                };
-                let e1 = sse(&r_g);
-                let score = (e0 - e1) / e0.max(1e-300);
-                if !ev.per_run.is_empty() {
-                    last_phase = ev.per_run.iter().map(|v| v[0]).collect();
-                }
-                if none_or(best_grid.as_ref(), |b| score > b.0) {
-                    best_grid = Some((score, ev.clone()));
-                }
-                if none_or(best.as_ref(), |b| score > b.score) {
-                    best = Some(Screen {
-                        id,
-                        start: ev.clone(),
-                        score,
-                        score_own: 0.0,
-                        alt: vec![],
-                    });
-                }
-                // The same on the effect's own channels (actual replay, then the linear
-                // prediction along d = r(g) − r0).
-                {
-                    let (dd, dr) = diff_dot(&r_g, &r0, &own);
-                    let actual = -(2.0 * dr + dd) / e0_own.max(1e-300);
-                    if none_or(best_own.as_ref(), |b| actual > b.0) {
-                        best_own = Some((actual, ev.clone()));
-                    }
-                    if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0_own) {
-                        if none_or(best_own.as_ref(), |b| pred > b.0) {
-                            let mut st = ev.clone();
-                            st.values[0] = main;
-                            best_own = Some((pred, st));
-                        }
-                    }
-                }
-                // Finite-difference sensitivity: the change d = r(g) − r0 this strength makes,
-                // scaled by the best factor α (≤ 3× the grid strength, α ≥ 0 unless the
-                // effect is signed): a grid that brackets the truth badly still finds it.
-                {
-                    let (dd, dr) = diff_dot(&r_g, &r0, &ALL_CHANNELS);
-                    if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0) {
-                        if pred > 0.0 && none_or(best.as_ref(), |b| pred > b.score) {
-                            let mut start = ev.clone();
-                            start.values[0] = main;
-                            best = Some(Screen {
-                                id,
-                                start,
-                                score: pred,
-                                score_own: 0.0,
-                                alt: vec![],
-                            });
-                        }
-                    }
-                }
-            }
-            if let Some(mut b) = best {
-                if let Some((sc, ev)) = best_own {
-                    b.score_own = sc;
-                    if ev != b.start {
-                        b.alt.push(ev);
-                    }
-                }
-                if let Some((_, ev)) = best_grid {
-                    if ev != b.start && !b.alt.contains(&ev) {
-                        b.alt.push(ev);
-                    }
-                }
-                // Near the null: a quarter of the weakest grid strength.
-                let g0 = id.screen_grid()[0];
-                let spec = id.params()[0];
-                let weak = id
-                    .from_strength(0.25 * id.strength_of(g0))
-                    .clamp(spec.lo, spec.hi);
-                b.alt.push(screen_value(id, weak, n_runs, &last_phase));
-                if step == 0 {
-                    out.screening.insert(id.id().into(), b.score);
-                    out.screening_own.insert(id.id().into(), b.score_own);
-                }
-                screens.push(b);
-            }
-        }
-        screens.sort_by(|a, b| b.score.total_cmp(&a.score));
-        // The shortlist: the best few, down to a tenth of the best score.
-        let top = screens.first().map_or(0.0, |s| s.score);
-        let mut shortlist: Vec<Screen> = Vec::new();
-        let mut rest: Vec<Screen> = Vec::new();
-        for s in screens {
-            let pass = forced.is_some() || (s.score > h.min_screen && s.score >= 0.1 * top);
-            if pass && shortlist.len() < h.shortlist {
-                shortlist.push(s);
-            } else {
-                rest.push(s);
-            }
-        }
-        // Effects confined to their own channels.
-        let mut own: Vec<Screen> = rest
-            .into_iter()
-            .filter(|s| forced.is_none() && s.score_own >= h.min_screen_own && s.score > 0.0)
-            .collect();
-        own.sort_by(|a, b| b.score_own.total_cmp(&a.score_own));
-        shortlist.extend(own.into_iter().take(h.extra_shortlist));
-        if shortlist.is_empty() {
-            break;
-        }
-        // 2–3. Joint fit and tests of each shortlisted effect.
-        let mut tested: Vec<Tested> = Vec::new();
-        // The runs a grid-tested effect was scored on (its challengers are scored there too).
-        let mut scored_runs: BTreeMap<EffectId, Vec<usize>> = BTreeMap::new();
-        for s in &shortlist {
-            let mut ids_h: Vec<EffectId> = model.effects.iter().map(|e| e.id).collect();
-            ids_h.push(s.id);
-            let hyp = Hyp {
-                ids: ids_h,
+        let mut r0 = fitter.resid(&model)?;
+        // The null refit: the nominal parameters alone, with the objective and the budget of the
+        // joint fits (plain least squares on all runs; the calibration before used a Huber loss
+        // on its training runs). Without it the joint fit's own improvement of the nominal
+        // parameters was credited to whichever effect it carried: on a seed-2027 progressive-spring
+        // case, a static eccentricity, a damper ratio of 1.04 and a brake lag at its lower bound
+        // each "removed" 25 % of the held-out residual.
+        if !opts.calibrate.is_empty() {
+            let hyp0 = Hyp {
+                ids: vec![],
                 n_nominal: opts.calibrate.len(),
                 n_runs,
             };
-            let grid = if grid_tested(s.id) {
-                PhaseGrid::build(&fitter, case, &model, &r0, s.id)
-            } else {
-                None
-            };
-            let mut start = model.clone();
-            start.effects.push(
-                grid.as_ref()
-                    .map_or_else(|| s.start.clone(), |g| g.best_value(n_runs)),
-            );
-            let specs = hyp.specs(&opts.calibrate, &start, &opts.cal);
-            let layouts: Vec<Layout> = r0.iter().map(|(_, l)| l.clone()).collect();
-            let f = |theta: &[f64]| -> Result<Vec<f64>> {
-                let m = hyp.unpack(&opts.calibrate, theta);
-                let r = fitter.resid(&m)?;
-                Ok(r.into_iter().flat_map(|(v, _)| v).collect())
+            let specs0 = hyp0.specs(&opts.calibrate, &model, &opts.cal);
+            let f0 = |theta: &[f64]| -> Result<Vec<f64>> {
+                let m = hyp0.unpack(&opts.calibrate, theta);
+                Ok(fitter.resid(&m)?.into_iter().flat_map(|(v, _)| v).collect())
             };
             let cal = CalOptions {
                 max_iters: h.fit_iters,
                 ..opts.cal
             };
-            let mut fit = calibrate_spec(&f, &specs, &cal)
-                .ok()
-                .map(|r| (super::signal::energy(&r.residual), r, specs));
-            // A fit that ends worse than the null did not find the effect's basin: try the
-            // other starts and keep the best.
-            if none_or(fit.as_ref(), |x| x.0 > e0) {
-                for ev in &s.alt {
-                    let mut st = model.clone();
-                    st.effects.push(ev.clone());
-                    let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
-                    if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
-                        let e = super::signal::energy(&r.residual);
-                        if none_or(fit.as_ref(), |x| e < x.0) {
-                            fit = Some((e, r, sp));
-                        }
-                    }
-                    if fit.as_ref().is_some_and(|x| x.0 <= e0) {
-                        break;
+            if let Ok(res) = calibrate_spec(&f0, &specs0, &cal) {
+                let m = hyp0.unpack(&opts.calibrate, &res.theta);
+                if let Ok(r) = fitter.resid(&m) {
+                    if sse(&r) < sse(&r0) {
+                        model = m;
+                        r0 = r;
                     }
                 }
             }
-            // Effects with a shape parameter (the strut friction's pre-sliding length) are also
-            // fitted from the other ends of that parameter's range, at the fitted main value:
-            // Gauss–Newton does not cross the flat valley between a compliant and a sharp
-            // friction, and the screening only varies the main parameter.
-            if grid.is_none() {
-                for &v in s.id.shape_starts() {
-                    let Some(best) = fit.as_ref() else {
-                        break;
-                    };
-                    let mut ev = s.start.clone();
-                    let m = hyp.unpack(&opts.calibrate, &best.1.theta);
-                    if let Some(e) = m.effects.iter().find(|e| e.id == s.id) {
-                        ev.values[0] = e.values[0];
-                    }
-                    ev.values[1] = v;
-                    let mut st = model.clone();
-                    st.effects.push(ev);
-                    let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
-                    if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
-                        let e = super::signal::energy(&r.residual);
-                        if none_or(fit.as_ref(), |x| e < x.0) {
-                            fit = Some((e, r, sp));
-                        }
-                    }
-                }
-            }
-            let Some((e1, res, specs)) = fit else {
-                continue;
-            };
-            let fitted = hyp.unpack(&opts.calibrate, &res.theta);
-            let new_cols = hyp.columns_of(hyp.ids.len() - 1);
-            let k_new = new_cols.len() as f64;
-            let delta_bic = n_eff * (e0 / e1.max(1e-300)).ln() - k_new * n_eff.ln();
-            let j = &res.jacobian;
-            let mut row0 = vec![0usize; n_runs + 1];
-            for (k, l) in layouts.iter().enumerate() {
-                row0[k + 1] = row0[k] + l.iter().map(|x| x.1).sum::<usize>();
-            }
-            let np = hyp.n_params();
-            let affected = own_channels(s.id);
-            // The run that alone carries the effect's global parameters, if one does.
-            let run_cols: Vec<usize> = (0..n_runs).flat_map(|k| hyp.run_columns(k)).collect();
-            let global_new: Vec<usize> = new_cols
-                .iter()
-                .copied()
-                .filter(|c| !run_cols.contains(c))
-                .collect();
-            let split = match &grid {
-                Some(g) => (g.active.len() == 1).then(|| g.active[0]),
-                None => single_active_run(j, &layouts, &global_new),
-            };
-            // Held-out: one Gauss–Newton step without run k, then replay run k (or the
-            // grid's cross-validation).
-            let lo = match &grid {
-                Some(g) => g.cv(fastest_run(case), &r0, &affected),
-                None => loro(
-                    &fitter,
-                    case,
-                    &hyp,
-                    &opts.calibrate,
-                    &res,
-                    &specs,
-                    &global_new,
-                    &[],
-                    &layouts,
-                    &r0,
-                    &affected,
-                    split,
-                    None,
-                ),
-            };
-            if let Some(g) = &grid {
-                scored_runs.insert(s.id, g.active.clone());
-            }
-            let (heldout_shrink, affected_now) = lo.shrink_affected(&fitter.noise_w);
-            let heldout_all = lo.shrink_all();
-            // Parametric bootstrap of the linearised LR statistic under AR(4) noise.
-            let old_cols: Vec<usize> = (0..np).filter(|q| !new_cols.contains(q)).collect();
-            let p_value = match Projector::new(j, &new_cols, &old_cols) {
-                None => 1.0,
-                Some(pr) => {
-                    let r_now: Vec<f64> = r0.iter().flat_map(|(v, _)| v.iter().copied()).collect();
-                    let t_obs = pr.stat(&r_now);
-                    // The noise model comes from the residuals of the augmented fit: fitted to
-                    // the current residuals, an AR model would take the effect's own signal
-                    // for noise and the test would lose its power exactly on strong effects.
-                    let mut models = Vec::new();
-                    for k in 0..n_runs {
-                        let v = &res.residual[row0[k]..row0[k + 1]];
-                        let mut i = 0;
-                        for (_, n) in &layouts[k] {
-                            models.push((ar_fit(&v[i..i + n], 4), *n));
-                            i += n;
-                        }
-                    }
-                    let mut g = Gaussian::new(h.seed ^ (step as u64) << 8 ^ s.id as u64);
-                    let mut exceed = 0usize;
-                    for _ in 0..h.bootstrap {
-                        let mut rs = Vec::with_capacity(r_now.len());
-                        for ((a, sd), n) in &models {
-                            rs.extend(ar_sim(a, *sd, *n, &mut g));
-                        }
-                        if pr.stat(&rs) >= t_obs {
-                            exceed += 1;
-                        }
-                    }
-                    (1 + exceed) as f64 / (h.bootstrap + 1) as f64
-                }
-            };
-            // Confounding: correlation of the new parameters with the nominal ones.
-            let mut confounded = Vec::new();
-            for (a, row) in res.correlation.iter().enumerate() {
-                if !new_cols.contains(&a) {
+        }
+        let e_null = sse(&r0);
+        let ids: Vec<EffectId> = EffectId::ALL
+            .iter()
+            .copied()
+            .filter(|id| applicable(case, *id))
+            .collect();
+        let m_tests = ids.len().max(1);
+        let n_total: usize = r0.iter().map(|(v, _)| v.len()).sum();
+        let all_res: Vec<f64> = r0.iter().flat_map(|(v, _)| v.iter().copied()).collect();
+        let infl = super::calibrate::ess_inflation(&all_res).max(1.0);
+        let n_eff = (n_total as f64 / infl).max(10.0);
+        let steps = forced.map_or(h.max_effects, |f| f.len());
+        let mut step = 0usize;
+        'step: while step < steps {
+            let e0 = sse(&r0);
+            // 1. Screening.
+            let mut screens: Vec<Screen> = Vec::new();
+            for id in ids.iter().copied() {
+                if model.effects.iter().any(|e| e.id == id) {
                     continue;
                 }
-                for (b, rho) in row.iter().enumerate() {
-                    if b < opts.calibrate.len() && rho.abs() > 0.8 {
-                        confounded.push(format!(
-                            "{} ~ {} (ρ = {:.2})",
-                            param_name(&hyp, a),
-                            opts.calibrate[b].key(),
-                            rho
+                if forced.is_some_and(|f| f[step] != id) {
+                    continue;
+                }
+                let mut best: Option<Screen> = None;
+                let mut best_grid: Option<(f64, EffectValue)> = None;
+                let own = own_channels(id);
+                let e0_own = sse_channels(&r0, &own);
+                let mut best_own: Option<(f64, EffectValue)> = None;
+                let mut last_phase: Vec<f64> = vec![];
+                for &g in id.screen_grid() {
+                    // A strength at which the replay fails (diverges) scores nothing.
+                    let (ev, r_g) = if EffectValue::run_specs(id).is_empty() {
+                        let ev = screen_value(id, g, n_runs, &[]);
+                        let mut m = model.clone();
+                        m.effects.push(ev.clone());
+                        match fitter.resid(&m) {
+                            Ok(r) => (ev, r),
+                            Err(_) => continue,
+                        }
+                    } else {
+                        // Per-run phase: the best of four for each run.
+                        let phases = [0.0, 0.5, 1.0, -0.5].map(|f| f * core::f64::consts::PI);
+                        let mut best_k: Vec<Option<(f64, f64, RunResid)>> = vec![None; n_runs];
+                        for ph in phases {
+                            let ev = screen_value(id, g, n_runs, &vec![ph; n_runs]);
+                            let mut m = model.clone();
+                            m.effects.push(ev);
+                            let Ok(r) = fitter.resid(&m) else {
+                                continue;
+                            };
+                            for (k, rk) in r.into_iter().enumerate() {
+                                let e = super::signal::energy(&rk.0);
+                                if none_or(best_k[k].as_ref(), |b| e < b.0) {
+                                    best_k[k] = Some((e, ph, rk));
+                                }
+                            }
+                        }
+                        if best_k.iter().any(|b| b.is_none()) {
+                            continue;
+                        }
+                        let best_k: Vec<(f64, f64, RunResid)> =
+                            best_k.into_iter().flatten().collect();
+                        let ph: Vec<f64> = best_k.iter().map(|x| x.1).collect();
+                        (
+                            screen_value(id, g, n_runs, &ph),
+                            best_k.into_iter().map(|x| x.2).collect(),
+                        )
+                    };
+                    let e1 = sse(&r_g);
+                    let score = (e0 - e1) / e0.max(1e-300);
+                    if !ev.per_run.is_empty() {
+                        last_phase = ev.per_run.iter().map(|v| v[0]).collect();
+                    }
+                    if none_or(best_grid.as_ref(), |b| score > b.0) {
+                        best_grid = Some((score, ev.clone()));
+                    }
+                    if none_or(best.as_ref(), |b| score > b.score) {
+                        best = Some(Screen {
+                            id,
+                            start: ev.clone(),
+                            score,
+                            score_own: 0.0,
+                            alt: vec![],
+                        });
+                    }
+                    // The same on the effect's own channels (actual replay, then the linear
+                    // prediction along d = r(g) − r0).
+                    {
+                        let (dd, dr) = diff_dot(&r_g, &r0, &own);
+                        let actual = -(2.0 * dr + dd) / e0_own.max(1e-300);
+                        if none_or(best_own.as_ref(), |b| actual > b.0) {
+                            best_own = Some((actual, ev.clone()));
+                        }
+                        if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0_own) {
+                            if none_or(best_own.as_ref(), |b| pred > b.0) {
+                                let mut st = ev.clone();
+                                st.values[0] = main;
+                                best_own = Some((pred, st));
+                            }
+                        }
+                    }
+                    // Finite-difference sensitivity: the change d = r(g) − r0 this strength makes,
+                    // scaled by the best factor α (≤ 3× the grid strength, α ≥ 0 unless the
+                    // effect is signed): a grid that brackets the truth badly still finds it.
+                    {
+                        let (dd, dr) = diff_dot(&r_g, &r0, &ALL_CHANNELS);
+                        if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0) {
+                            if pred > 0.0 && none_or(best.as_ref(), |b| pred > b.score) {
+                                let mut start = ev.clone();
+                                start.values[0] = main;
+                                best = Some(Screen {
+                                    id,
+                                    start,
+                                    score: pred,
+                                    score_own: 0.0,
+                                    alt: vec![],
+                                });
+                            }
+                        }
+                    }
+                }
+                if let Some(mut b) = best {
+                    if let Some((sc, ev)) = best_own {
+                        b.score_own = sc;
+                        if ev != b.start {
+                            b.alt.push(ev);
+                        }
+                    }
+                    if let Some((_, ev)) = best_grid {
+                        if ev != b.start && !b.alt.contains(&ev) {
+                            b.alt.push(ev);
+                        }
+                    }
+                    // Near the null: a quarter of the weakest grid strength.
+                    let g0 = id.screen_grid()[0];
+                    let spec = id.params()[0];
+                    let weak = id
+                        .from_strength(0.25 * id.strength_of(g0))
+                        .clamp(spec.lo, spec.hi);
+                    b.alt.push(screen_value(id, weak, n_runs, &last_phase));
+                    if step == 0 {
+                        out.screening.insert(id.id().into(), b.score);
+                        out.screening_own.insert(id.id().into(), b.score_own);
+                    }
+                    screens.push(b);
+                }
+            }
+            screens.sort_by(|a, b| b.score.total_cmp(&a.score));
+            // The shortlist: the best few, down to a tenth of the best score.
+            let top = screens.first().map_or(0.0, |s| s.score);
+            let mut shortlist: Vec<Screen> = Vec::new();
+            let mut rest: Vec<Screen> = Vec::new();
+            for s in screens {
+                let pass = forced.is_some() || (s.score > h.min_screen && s.score >= 0.1 * top);
+                if pass && shortlist.len() < h.shortlist {
+                    shortlist.push(s);
+                } else {
+                    rest.push(s);
+                }
+            }
+            // Effects confined to their own channels.
+            let mut own: Vec<Screen> = rest
+                .into_iter()
+                .filter(|s| forced.is_none() && s.score_own >= h.min_screen_own && s.score > 0.0)
+                .collect();
+            own.sort_by(|a, b| b.score_own.total_cmp(&a.score_own));
+            shortlist.extend(own.into_iter().take(h.extra_shortlist));
+            if shortlist.is_empty() {
+                break;
+            }
+            // 2–3. Joint fit and tests of each shortlisted effect.
+            let mut tested: Vec<Tested> = Vec::new();
+            // The runs a grid-tested effect was scored on (its challengers are scored there too).
+            let mut scored_runs: BTreeMap<EffectId, Vec<usize>> = BTreeMap::new();
+            for s in &shortlist {
+                let mut ids_h: Vec<EffectId> = model.effects.iter().map(|e| e.id).collect();
+                ids_h.push(s.id);
+                let hyp = Hyp {
+                    ids: ids_h,
+                    n_nominal: opts.calibrate.len(),
+                    n_runs,
+                };
+                let grid = if grid_tested(s.id) {
+                    PhaseGrid::build(&fitter, case, &model, &r0, s.id)
+                } else {
+                    None
+                };
+                let mut start = model.clone();
+                start.effects.push(
+                    grid.as_ref()
+                        .map_or_else(|| s.start.clone(), |g| g.best_value(n_runs)),
+                );
+                let specs = hyp.specs(&opts.calibrate, &start, &opts.cal);
+                let layouts: Vec<Layout> = r0.iter().map(|(_, l)| l.clone()).collect();
+                let f = |theta: &[f64]| -> Result<Vec<f64>> {
+                    let m = hyp.unpack(&opts.calibrate, theta);
+                    let r = fitter.resid(&m)?;
+                    Ok(r.into_iter().flat_map(|(v, _)| v).collect())
+                };
+                let cal = CalOptions {
+                    max_iters: h.fit_iters,
+                    ..opts.cal
+                };
+                let mut fit = calibrate_spec(&f, &specs, &cal)
+                    .ok()
+                    .map(|r| (super::signal::energy(&r.residual), r, specs));
+                // A fit that ends worse than the null did not find the effect's basin: try the
+                // other starts and keep the best.
+                if none_or(fit.as_ref(), |x| x.0 > e0) {
+                    for ev in &s.alt {
+                        let mut st = model.clone();
+                        st.effects.push(ev.clone());
+                        let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
+                        if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
+                            let e = super::signal::energy(&r.residual);
+                            if none_or(fit.as_ref(), |x| e < x.0) {
+                                fit = Some((e, r, sp));
+                            }
+                        }
+                        if fit.as_ref().is_some_and(|x| x.0 <= e0) {
+                            break;
+                        }
+                    }
+                }
+                // Effects with a shape parameter (the strut friction's pre-sliding length) are also
+                // fitted from the other ends of that parameter's range, at the fitted main value:
+                // Gauss–Newton does not cross the flat valley between a compliant and a sharp
+                // friction, and the screening only varies the main parameter.
+                if grid.is_none() {
+                    for &v in s.id.shape_starts() {
+                        let Some(best) = fit.as_ref() else {
+                            break;
+                        };
+                        let mut ev = s.start.clone();
+                        let m = hyp.unpack(&opts.calibrate, &best.1.theta);
+                        if let Some(e) = m.effects.iter().find(|e| e.id == s.id) {
+                            ev.values[0] = e.values[0];
+                        }
+                        ev.values[1] = v;
+                        let mut st = model.clone();
+                        st.effects.push(ev);
+                        let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
+                        if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
+                            let e = super::signal::energy(&r.residual);
+                            if none_or(fit.as_ref(), |x| e < x.0) {
+                                fit = Some((e, r, sp));
+                            }
+                        }
+                    }
+                }
+                let Some((e1, res, specs)) = fit else {
+                    continue;
+                };
+                let fitted = hyp.unpack(&opts.calibrate, &res.theta);
+                // The joint fit may have left the basin of the current model's own optimum: the
+                // current model at the fit's other parameters (the new effect taken out) explaining
+                // more than the current model is a better fit of that model, not evidence for the
+                // effect (seed-2037 c016: an accelerometer low-pass "removed" 80 % because its fit
+                // carried m_s, k_sus and c_sus from a stuck calibration to the truth's values).
+                if moves.len() < MAX_BASIN_MOVES {
+                    if let Some((kind, m, r)) = basin_check(&fitter, &fitted, s.id, e_null, e0) {
+                        moves.push(BasinMove {
+                            step,
+                            found_by: s.id.id().into(),
+                            kind,
+                            sse_before: if kind == BasinKind::Null { e_null } else { e0 },
+                            sse_after: sse(&r),
+                        });
+                        if kind == BasinKind::Null {
+                            null_start = m;
+                            continue 'selection;
+                        }
+                        model = m;
+                        r0 = r;
+                        out.basin_moves = moves.clone();
+                        continue 'step;
+                    }
+                }
+                let new_cols = hyp.columns_of(hyp.ids.len() - 1);
+                let k_new = new_cols.len() as f64;
+                let delta_bic = n_eff * (e0 / e1.max(1e-300)).ln() - k_new * n_eff.ln();
+                let j = &res.jacobian;
+                let mut row0 = vec![0usize; n_runs + 1];
+                for (k, l) in layouts.iter().enumerate() {
+                    row0[k + 1] = row0[k] + l.iter().map(|x| x.1).sum::<usize>();
+                }
+                let np = hyp.n_params();
+                let affected = own_channels(s.id);
+                // The run that alone carries the effect's global parameters, if one does.
+                let run_cols: Vec<usize> = (0..n_runs).flat_map(|k| hyp.run_columns(k)).collect();
+                let global_new: Vec<usize> = new_cols
+                    .iter()
+                    .copied()
+                    .filter(|c| !run_cols.contains(c))
+                    .collect();
+                let split = match &grid {
+                    Some(g) => (g.active.len() == 1).then(|| g.active[0]),
+                    None => single_active_run(j, &layouts, &global_new),
+                };
+                // Held-out: one Gauss–Newton step without run k, then replay run k (or the
+                // grid's cross-validation).
+                let lo = match &grid {
+                    Some(g) => g.cv(fastest_run(case), &r0, &affected),
+                    None => loro(
+                        &fitter,
+                        case,
+                        &hyp,
+                        &opts.calibrate,
+                        &res,
+                        &specs,
+                        &global_new,
+                        &[],
+                        &layouts,
+                        &r0,
+                        &affected,
+                        split,
+                        None,
+                    ),
+                };
+                if let Some(g) = &grid {
+                    scored_runs.insert(s.id, g.active.clone());
+                }
+                let (heldout_shrink, affected_now) = lo.shrink_affected(&fitter.noise_w);
+                let heldout_all = lo.shrink_all();
+                // Parametric bootstrap of the linearised LR statistic under AR(4) noise.
+                let old_cols: Vec<usize> = (0..np).filter(|q| !new_cols.contains(q)).collect();
+                let p_value = match Projector::new(j, &new_cols, &old_cols) {
+                    None => 1.0,
+                    Some(pr) => {
+                        let r_now: Vec<f64> =
+                            r0.iter().flat_map(|(v, _)| v.iter().copied()).collect();
+                        let t_obs = pr.stat(&r_now);
+                        // The noise model comes from the residuals of the augmented fit: fitted to
+                        // the current residuals, an AR model would take the effect's own signal
+                        // for noise and the test would lose its power exactly on strong effects.
+                        let mut models = Vec::new();
+                        for k in 0..n_runs {
+                            let v = &res.residual[row0[k]..row0[k + 1]];
+                            let mut i = 0;
+                            for (_, n) in &layouts[k] {
+                                models.push((ar_fit(&v[i..i + n], 4), *n));
+                                i += n;
+                            }
+                        }
+                        let mut g = Gaussian::new(h.seed ^ (step as u64) << 8 ^ s.id as u64);
+                        let mut exceed = 0usize;
+                        for _ in 0..h.bootstrap {
+                            let mut rs = Vec::with_capacity(r_now.len());
+                            for ((a, sd), n) in &models {
+                                rs.extend(ar_sim(a, *sd, *n, &mut g));
+                            }
+                            if pr.stat(&rs) >= t_obs {
+                                exceed += 1;
+                            }
+                        }
+                        (1 + exceed) as f64 / (h.bootstrap + 1) as f64
+                    }
+                };
+                // Confounding: correlation of the new parameters with the nominal ones.
+                let mut confounded = Vec::new();
+                for (a, row) in res.correlation.iter().enumerate() {
+                    if !new_cols.contains(&a) {
+                        continue;
+                    }
+                    for (b, rho) in row.iter().enumerate() {
+                        if b < opts.calibrate.len() && rho.abs() > 0.8 {
+                            confounded.push(format!(
+                                "{} ~ {} (ρ = {:.2})",
+                                param_name(&hyp, a),
+                                opts.calibrate[b].key(),
+                                rho
+                            ));
+                        }
+                    }
+                }
+                let ev = fitted
+                    .effects
+                    .iter()
+                    .find(|e| e.id == s.id)
+                    .cloned()
+                    .expect("fitted effect");
+                let mut params = BTreeMap::new();
+                for (q, p) in EffectValue::global_specs(s.id).iter().enumerate() {
+                    params.insert(p.name.to_string(), ev.values[q]);
+                }
+                for (k, v) in ev.per_run.iter().enumerate() {
+                    for (q, p) in EffectValue::run_specs(s.id).iter().enumerate() {
+                        params.insert(format!("{}.{}", p.name, case.runs[k].id), v[q]);
+                    }
+                }
+                let mut evidence = BTreeMap::new();
+                evidence.insert("delta_bic".into(), delta_bic);
+                evidence.insert("p_value".into(), p_value);
+                evidence.insert("screen_score".into(), s.score);
+                evidence.insert("train_shrink".into(), 1.0 - e1 / e0.max(1e-300));
+                evidence.insert("heldout_shrink_all_channels".into(), heldout_all);
+                evidence.insert("heldout_shrink_signature".into(), lo.shrink_own());
+                for c in 0..7 {
+                    if lo.chan_n[c] > 0 && lo.chan[c][0] > 0.0 {
+                        let [before, after, change] = lo.chan[c];
+                        evidence.insert(
+                            format!("heldout_shrink.{}", OUTPUTS[c]),
+                            1.0 - after / before,
+                        );
+                        evidence.insert(
+                            format!("heldout_change_share.{}", OUTPUTS[c]),
+                            change / before,
+                        );
+                    }
+                }
+                evidence.insert("extrapolation_shrink".into(), lo.extrap);
+                evidence.insert("folds_improved".into(), lo.folds_improved as f64);
+                evidence.insert("folds_improved_own".into(), lo.folds_improved_own as f64);
+                evidence.insert("heldout_shrink_robust".into(), lo.robust_own());
+                evidence.insert("heldout_shrink_all_channels_robust".into(), lo.robust_all());
+                evidence.insert(
+                    "folds_improved_own_robust".into(),
+                    lo.folds_robust[0] as f64,
+                );
+                evidence.insert("folds_improved_robust".into(), lo.folds_robust[1] as f64);
+                evidence.insert("folds".into(), lo.folds as f64);
+                evidence.insert("folds_active".into(), lo.folds_active as f64);
+                if let Some(k) = split {
+                    evidence.insert("heldout_blocks_of_run".into(), k as f64);
+                }
+                evidence.insert("n_eff".into(), n_eff);
+                if s.id == EffectId::BrakeLag {
+                    let delay = ev.get("dead_time_s", 0) + ev.get("tau_s", 0);
+                    evidence.insert("delay_over_sample".into(), delay / dt_sample);
+                }
+                let entry = EffectEntry {
+                    id: s.id.id().into(),
+                    params,
+                    heldout_shrink,
+                    affected_channels: affected_now
+                        .iter()
+                        .map(|&c| OUTPUTS[c].to_string())
+                        .collect(),
+                    evidence,
+                    accepted: Some(false),
+                    step: Some(step),
+                    confounded_with: confounded,
+                    discriminate: None,
+                };
+                let r_fit: Vec<(Vec<f64>, Layout)> = {
+                    let mut v = Vec::new();
+                    for k in 0..n_runs {
+                        v.push((
+                            res.residual[row0[k]..row0[k + 1]].to_vec(),
+                            layouts[k].clone(),
                         ));
+                    }
+                    v
+                };
+                tested.push((entry, fitted, r_fit, e1));
+            }
+            // Holm over the effects screened at this step.
+            let mut order: Vec<usize> = (0..tested.len()).collect();
+            order.sort_by(|a, b| {
+                tested[*a].0.evidence["p_value"].total_cmp(&tested[*b].0.evidence["p_value"])
+            });
+            let m = m_tests.saturating_sub(model.effects.len()).max(1);
+            // Holm step-down adjusted p-values: max over the ranks so far of (m − rank)·p.
+            let mut holm_ok = vec![false; tested.len()];
+            let mut running = 0.0f64;
+            for (rank, &i) in order.iter().enumerate() {
+                let p = tested[i].0.evidence["p_value"];
+                running = running.max((p * m.saturating_sub(rank).max(1) as f64).min(1.0));
+                tested[i].0.evidence.insert("p_holm".into(), running);
+                holm_ok[i] = running <= h.alpha;
+            }
+            let mut pass: Vec<usize> = (0..tested.len())
+                .filter(|i| {
+                    let e = &tested[*i].0;
+                    holm_ok[*i]
+                        && e.evidence["delta_bic"] >= h.min_delta_bic
+                        && heldout_ok(e, h, n_runs)
+                        && resolvable(e)
+                })
+                .collect();
+            pass.sort_by(|a, b| {
+                tested[*b].0.evidence["heldout_shrink_all_channels_robust"]
+                    .total_cmp(&tested[*a].0.evidence["heldout_shrink_all_channels_robust"])
+            });
+            // 4. Nominal challengers: an effect is not named where recalibrating one more nominal
+            // parameter (a mass, an inertia, a stiffness the calibration keeps at its nominal
+            // value) explains its held-out gap as well. The passing effects in order; the first
+            // that no challenger matches is the one accepted.
+            let mut survivor = None;
+            if forced.is_none() {
+                for &i in &pass {
+                    let e = &tested[i].0;
+                    let id = EffectId::parse(&e.id).expect("id");
+                    let claim = (
+                        e.evidence["heldout_shrink_robust"],
+                        e.evidence["heldout_shrink_all_channels_robust"],
+                    );
+                    let split = e.evidence.get("heldout_blocks_of_run").map(|k| *k as usize);
+                    let scored = scored_runs.get(&id).map(|v| v.as_slice());
+                    let ch = challenge(
+                        &fitter, case, opts, h, &model, &r0, id, claim, split, scored,
+                    );
+                    let e = &mut tested[i].0;
+                    let matched = ch.as_ref().is_some_and(|c| c.matches(claim, h.heldout_tol));
+                    if let Some(c) = &ch {
+                        e.evidence
+                            .insert("challenger_shrink_robust".into(), c.lo.robust_own());
+                        e.evidence.insert(
+                            "challenger_shrink_all_channels_robust".into(),
+                            c.lo.robust_all(),
+                        );
+                        let verdict = if matched {
+                            "explains as much: not named"
+                        } else {
+                            "explains less"
+                        };
+                        e.confounded_with.push(format!(
+                            "nominal {} ×{:.3} {verdict} (held-out {:.2} own / {:.2} all, \
+                         against {:.2} / {:.2})",
+                            c.param.key(),
+                            c.factor,
+                            c.lo.robust_own(),
+                            c.lo.robust_all(),
+                            claim.0,
+                            claim.1
+                        ));
+                    }
+                    if !matched {
+                        survivor = Some(i);
+                        break;
                     }
                 }
             }
-            let ev = fitted
-                .effects
-                .iter()
-                .find(|e| e.id == s.id)
-                .cloned()
-                .expect("fitted effect");
-            let mut params = BTreeMap::new();
-            for (q, p) in EffectValue::global_specs(s.id).iter().enumerate() {
-                params.insert(p.name.to_string(), ev.values[q]);
-            }
-            for (k, v) in ev.per_run.iter().enumerate() {
-                for (q, p) in EffectValue::run_specs(s.id).iter().enumerate() {
-                    params.insert(format!("{}.{}", p.name, case.runs[k].id), v[q]);
-                }
-            }
-            let mut evidence = BTreeMap::new();
-            evidence.insert("delta_bic".into(), delta_bic);
-            evidence.insert("p_value".into(), p_value);
-            evidence.insert("screen_score".into(), s.score);
-            evidence.insert("train_shrink".into(), 1.0 - e1 / e0.max(1e-300));
-            evidence.insert("heldout_shrink_all_channels".into(), heldout_all);
-            evidence.insert("heldout_shrink_signature".into(), lo.shrink_own());
-            for c in 0..7 {
-                if lo.chan_n[c] > 0 && lo.chan[c][0] > 0.0 {
-                    let [before, after, change] = lo.chan[c];
-                    evidence.insert(
-                        format!("heldout_shrink.{}", OUTPUTS[c]),
-                        1.0 - after / before,
-                    );
-                    evidence.insert(
-                        format!("heldout_change_share.{}", OUTPUTS[c]),
-                        change / before,
-                    );
-                }
-            }
-            evidence.insert("extrapolation_shrink".into(), lo.extrap);
-            evidence.insert("folds_improved".into(), lo.folds_improved as f64);
-            evidence.insert("folds_improved_own".into(), lo.folds_improved_own as f64);
-            evidence.insert("heldout_shrink_robust".into(), lo.robust_own());
-            evidence.insert("heldout_shrink_all_channels_robust".into(), lo.robust_all());
-            evidence.insert(
-                "folds_improved_own_robust".into(),
-                lo.folds_robust[0] as f64,
-            );
-            evidence.insert("folds_improved_robust".into(), lo.folds_robust[1] as f64);
-            evidence.insert("folds".into(), lo.folds as f64);
-            evidence.insert("folds_active".into(), lo.folds_active as f64);
-            if let Some(k) = split {
-                evidence.insert("heldout_blocks_of_run".into(), k as f64);
-            }
-            evidence.insert("n_eff".into(), n_eff);
-            if s.id == EffectId::BrakeLag {
-                let delay = ev.get("dead_time_s", 0) + ev.get("tau_s", 0);
-                evidence.insert("delay_over_sample".into(), delay / dt_sample);
-            }
-            let entry = EffectEntry {
-                id: s.id.id().into(),
-                params,
-                heldout_shrink,
-                affected_channels: affected_now
-                    .iter()
-                    .map(|&c| OUTPUTS[c].to_string())
-                    .collect(),
-                evidence,
-                accepted: Some(false),
-                step: Some(step),
-                confounded_with: confounded,
-                discriminate: None,
+            let best = if forced.is_some() {
+                (!tested.is_empty()).then_some(0)
+            } else {
+                survivor
             };
-            let r_fit: Vec<(Vec<f64>, Layout)> = {
-                let mut v = Vec::new();
-                for k in 0..n_runs {
-                    v.push((
-                        res.residual[row0[k]..row0[k + 1]].to_vec(),
-                        layouts[k].clone(),
-                    ));
+            // Confusable alternatives: another tested effect within 30 % of the best's held-out
+            // improvement.
+            if let Some(b) = best {
+                let hb = tested[b].0.evidence["heldout_shrink_all_channels_robust"];
+                let id_b = EffectId::parse(&tested[b].0.id).expect("id");
+                let mut alts = Vec::new();
+                for (i, t) in tested.iter().enumerate() {
+                    if i != b && t.0.evidence["heldout_shrink_all_channels_robust"] > 0.7 * hb {
+                        alts.push(t.0.id.clone());
+                    }
                 }
-                v
-            };
-            tested.push((entry, fitted, r_fit, e1));
-        }
-        // Holm over the effects screened at this step.
-        let mut order: Vec<usize> = (0..tested.len()).collect();
-        order.sort_by(|a, b| {
-            tested[*a].0.evidence["p_value"].total_cmp(&tested[*b].0.evidence["p_value"])
-        });
-        let m = m_tests.saturating_sub(model.effects.len()).max(1);
-        // Holm step-down adjusted p-values: max over the ranks so far of (m − rank)·p.
-        let mut holm_ok = vec![false; tested.len()];
-        let mut running = 0.0f64;
-        for (rank, &i) in order.iter().enumerate() {
-            let p = tested[i].0.evidence["p_value"];
-            running = running.max((p * m.saturating_sub(rank).max(1) as f64).min(1.0));
-            tested[i].0.evidence.insert("p_holm".into(), running);
-            holm_ok[i] = running <= h.alpha;
-        }
-        let mut pass: Vec<usize> = (0..tested.len())
-            .filter(|i| {
-                let e = &tested[*i].0;
-                holm_ok[*i]
-                    && e.evidence["delta_bic"] >= h.min_delta_bic
-                    && heldout_ok(e, h, n_runs)
-                    && resolvable(e)
-            })
-            .collect();
-        pass.sort_by(|a, b| {
-            tested[*b].0.evidence["heldout_shrink_all_channels_robust"]
-                .total_cmp(&tested[*a].0.evidence["heldout_shrink_all_channels_robust"])
-        });
-        // 4. Nominal challengers: an effect is not named where recalibrating one more nominal
-        // parameter (a mass, an inertia, a stiffness the calibration keeps at its nominal
-        // value) explains its held-out gap as well. The passing effects in order; the first
-        // that no challenger matches is the one accepted.
-        let mut survivor = None;
-        if forced.is_none() {
-            for &i in &pass {
-                let e = &tested[i].0;
-                let id = EffectId::parse(&e.id).expect("id");
-                let claim = (
-                    e.evidence["heldout_shrink_robust"],
-                    e.evidence["heldout_shrink_all_channels_robust"],
-                );
-                let split = e.evidence.get("heldout_blocks_of_run").map(|k| *k as usize);
-                let scored = scored_runs.get(&id).map(|v| v.as_slice());
-                let ch = challenge(
-                    &fitter, case, opts, h, &model, &r0, id, claim, split, scored,
-                );
-                let e = &mut tested[i].0;
-                let matched = ch.as_ref().is_some_and(|c| c.matches(claim, h.heldout_tol));
-                if let Some(c) = &ch {
-                    e.evidence
-                        .insert("challenger_shrink_robust".into(), c.lo.robust_own());
-                    e.evidence.insert(
-                        "challenger_shrink_all_channels_robust".into(),
-                        c.lo.robust_all(),
+                let entry = &mut tested[b].0;
+                if !alts.is_empty() {
+                    entry.confounded_with.extend(
+                        alts.iter()
+                            .map(|a| format!("effect {a} explains nearly as much")),
                     );
-                    let verdict = if matched {
-                        "explains as much: not named"
-                    } else {
-                        "explains less"
-                    };
-                    e.confounded_with.push(format!(
-                        "nominal {} ×{:.3} {verdict} (held-out {:.2} own / {:.2} all, \
-                         against {:.2} / {:.2})",
-                        c.param.key(),
-                        c.factor,
-                        c.lo.robust_own(),
-                        c.lo.robust_all(),
-                        claim.0,
-                        claim.1
-                    ));
                 }
-                if !matched {
-                    survivor = Some(i);
-                    break;
+                if !alts.is_empty() || !entry.confounded_with.is_empty() {
+                    entry.discriminate = Some(id_b.signature().discriminate.to_string());
                 }
+                entry.accepted = Some(true);
             }
-        }
-        let best = if forced.is_some() {
-            (!tested.is_empty()).then_some(0)
-        } else {
-            survivor
-        };
-        // Confusable alternatives: another tested effect within 30 % of the best's held-out
-        // improvement.
-        if let Some(b) = best {
-            let hb = tested[b].0.evidence["heldout_shrink_all_channels_robust"];
-            let id_b = EffectId::parse(&tested[b].0.id).expect("id");
-            let mut alts = Vec::new();
-            for (i, t) in tested.iter().enumerate() {
-                if i != b && t.0.evidence["heldout_shrink_all_channels_robust"] > 0.7 * hb {
-                    alts.push(t.0.id.clone());
+            let mut accepted_now = None;
+            for (i, (entry, fitted, r_fit, _)) in tested.into_iter().enumerate() {
+                if Some(i) == best {
+                    accepted_now = Some((fitted, r_fit));
+                    out.accepted.push(entry.clone());
                 }
+                out.candidates.push(entry);
             }
-            let entry = &mut tested[b].0;
-            if !alts.is_empty() {
-                entry.confounded_with.extend(
-                    alts.iter()
-                        .map(|a| format!("effect {a} explains nearly as much")),
-                );
+            match accepted_now {
+                Some((fitted, r_fit)) => {
+                    model = fitted;
+                    r0 = r_fit;
+                    out.model = Some(model.clone());
+                }
+                None => break,
             }
-            if !alts.is_empty() || !entry.confounded_with.is_empty() {
-                entry.discriminate = Some(id_b.signature().discriminate.to_string());
-            }
-            entry.accepted = Some(true);
+            step += 1;
         }
-        let mut accepted_now = None;
-        for (i, (entry, fitted, r_fit, _)) in tested.into_iter().enumerate() {
-            if Some(i) == best {
-                accepted_now = Some((fitted, r_fit));
-                out.accepted.push(entry.clone());
+        return Ok(out);
+    }
+}
+
+/// At most this many moves of the current model to a better point of its own found by a joint
+/// fit (each restarts the selection or the step; bounded for the run time).
+const MAX_BASIN_MOVES: usize = 2;
+
+/// A move must lower the residual energy by at least this fraction (smaller gains are within
+/// the acceptance's own tolerance and not worth a restart).
+const BASIN_MOVE_MIN: f64 = 0.02;
+
+/// The null (the fit's nominal parameters, no effects) and, after the first step, the current
+/// model (the fit without its new effect `id`) at the joint fit `fitted`: the first whose
+/// residual energy is below its model's (`e_null`, `e0`) by [`BASIN_MOVE_MIN`], with its
+/// residuals.
+fn basin_check(
+    fitter: &Fitter<'_>,
+    fitted: &Model,
+    id: EffectId,
+    e_null: f64,
+    e0: f64,
+) -> Option<(BasinKind, Model, Vec<RunResid>)> {
+    let null = Model {
+        factors: fitted.factors.clone(),
+        effects: vec![],
+    };
+    let current = Model {
+        factors: fitted.factors.clone(),
+        effects: fitted
+            .effects
+            .iter()
+            .filter(|e| e.id != id)
+            .cloned()
+            .collect(),
+    };
+    let mut tries = vec![(BasinKind::Null, null, e_null)];
+    if !current.effects.is_empty() {
+        tries.push((BasinKind::Current, current, e0));
+    }
+    for (kind, m, e_ref) in tries {
+        if let Ok(r) = fitter.resid(&m) {
+            if sse(&r) < (1.0 - BASIN_MOVE_MIN) * e_ref {
+                return Some((kind, m, r));
             }
-            out.candidates.push(entry);
-        }
-        match accepted_now {
-            Some((fitted, r_fit)) => {
-                model = fitted;
-                r0 = r_fit;
-                out.model = Some(model.clone());
-            }
-            None => break,
         }
     }
-    Ok(out)
+    None
 }
 
 /// Nominal parameters that the calibration keeps at their nominal values and that may stand
@@ -2102,5 +2189,87 @@ mod tests {
             .sum::<f64>()
             / 400.0;
         assert!((m - 2.0).abs() < 0.3, "{m}");
+    }
+}
+
+#[cfg(test)]
+mod basin_tests {
+    use super::*;
+    use crate::diagnose::tests::{case_from, small_case_toml};
+
+    fn value(id: EffectId, values: Vec<f64>) -> EffectValue {
+        EffectValue {
+            id,
+            values,
+            per_run: vec![],
+        }
+    }
+
+    #[test]
+    fn a_better_point_of_the_null_or_current_model_is_found_and_a_worse_one_is_not() {
+        // The generated vehicle has m_s ×1.04, k_sus ×0.94, c_sus ×1.08, μ ×0.97; the
+        // nominal factors stand for a calibration stuck away from them.
+        let (case, _) = case_from(&small_case_toml(""));
+        let opts = DiagnoseOptions::default();
+        let analysed: Vec<Analysed> = case
+            .runs
+            .iter()
+            .enumerate()
+            .map(|(k, r)| analyse_run_with(&case, r, k, &[], &[], &opts, None).unwrap())
+            .collect();
+        let fitter = Fitter::new(&case, &opts, &analysed, &BTreeMap::new());
+        let stuck: Vec<(CalParam, f64)> = vec![
+            (CalParam::MS, 1.0),
+            (CalParam::KSus, 1.0),
+            (CalParam::CSus, 1.0),
+            (CalParam::MuScale, 1.0),
+        ];
+        let truth: Vec<(CalParam, f64)> = vec![
+            (CalParam::MS, 1.04),
+            (CalParam::KSus, 0.94),
+            (CalParam::CSus, 1.08),
+            (CalParam::MuScale, 0.97),
+        ];
+        let energy = |factors: &[(CalParam, f64)], effects: Vec<EffectValue>| {
+            sse(&fitter
+                .resid(&Model {
+                    factors: factors.to_vec(),
+                    effects,
+                })
+                .unwrap())
+        };
+        let e_stuck = energy(&stuck, vec![]);
+        let e_truth = energy(&truth, vec![]);
+        assert!(e_truth < 0.5 * e_stuck, "{e_truth} {e_stuck}");
+        // A negligible accelerometer low-pass whose fit carried the nominal parameters to the
+        // truth: the null moves there.
+        let lp = value(EffectId::AccelLowpass, vec![400.0]);
+        let fitted = Model {
+            factors: truth.clone(),
+            effects: vec![lp.clone()],
+        };
+        let (kind, m, r) =
+            basin_check(&fitter, &fitted, EffectId::AccelLowpass, e_stuck, e_stuck).unwrap();
+        assert_eq!(kind, BasinKind::Null);
+        assert!(m.effects.is_empty());
+        assert_eq!(m.factors, truth);
+        assert!((sse(&r) - e_truth).abs() < 1e-9 * e_truth);
+        // The same fit without the better nominal point moves nothing.
+        let fitted0 = Model {
+            factors: stuck.clone(),
+            effects: vec![lp.clone()],
+        };
+        assert!(basin_check(&fitter, &fitted0, EffectId::AccelLowpass, e_stuck, e_stuck).is_none());
+        // After a first effect: the current model (the first effect at its fitted value) moves
+        // when it, not the null, is the one improved.
+        let wsq = value(EffectId::WheelSpeedQuantization, vec![48.0, 0.0]);
+        let e0 = energy(&stuck, vec![wsq.clone()]);
+        let fitted1 = Model {
+            factors: truth.clone(),
+            effects: vec![wsq.clone(), lp],
+        };
+        let (kind, m, _) = basin_check(&fitter, &fitted1, EffectId::AccelLowpass, 0.0, e0).unwrap();
+        assert_eq!(kind, BasinKind::Current);
+        assert_eq!(m.effects, vec![wsq]);
     }
 }

@@ -501,6 +501,32 @@ pub struct RunSummary {
     pub gaps: Vec<(f64, f64)>,
 }
 
+/// Which model a basin move replaced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BasinKind {
+    /// The null (nominal parameters alone): the selection restarts from the new null (docs/diagnosis.md §8).
+    Null,
+    /// The current model (nominal parameters and the effects accepted so far): the step is
+    /// repeated from it.
+    Current,
+}
+
+/// A better point of the null or current model found by an effect's joint fit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BasinMove {
+    /// Selection step (0: first effect).
+    pub step: usize,
+    /// The effect whose joint fit found the point.
+    pub found_by: String,
+    /// The model moved.
+    pub kind: BasinKind,
+    /// Whitened residual energy of that model before the move.
+    pub sse_before: f64,
+    /// Whitened residual energy at the new point.
+    pub sse_after: f64,
+}
+
 /// The contract report (`report.json`), with extra keys after the contract ones.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Report {
@@ -549,6 +575,10 @@ pub struct Report {
     pub issues: Vec<Issue>,
     /// Replay design.
     pub replay: BTreeMap<String, f64>,
+    /// Moves of the null or current model to a better point of its own found by an effect's
+    /// joint fit (omitted when none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub basin_moves: Vec<BasinMove>,
 }
 
 /// Series of one run for the figures.
@@ -1528,6 +1558,7 @@ struct Part2 {
     screening_own: BTreeMap<String, f64>,
     gap_after: Gap,
     remaining: Vec<Localisation>,
+    basin_moves: Vec<BasinMove>,
 }
 
 /// Part 2 on the analysed nominal runs: the effect tests, then the gap of the model with the
@@ -1547,6 +1578,7 @@ fn which_effect(
     let outcome = hypothesis::test_effects(case, opts, factors, analysed, floors, None)?;
     p.screening = outcome.screening;
     p.screening_own = outcome.screening_own;
+    p.basin_moves = outcome.basin_moves;
     p.candidates = outcome.candidates;
     p.effects = outcome.accepted;
     let before = (p.gap_after.clone(), p.remaining.clone());
@@ -1788,6 +1820,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         screening_own: BTreeMap::new(),
         gap_after: gap_before.clone(),
         remaining: localisation.clone(),
+        basin_moves: vec![],
     };
     #[cfg(feature = "calibrate")]
     let part2 = if opts.test_effects && !case.runs.is_empty() {
@@ -1805,6 +1838,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         screening_own,
         gap_after,
         remaining,
+        basin_moves,
     } = part2;
     // 5. Outside the library: which equation needs an extra force, and of what kind.
     let fallback_fits = if status == "unexplained" && case.runs.len() >= 2 {
@@ -1844,6 +1878,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         refused: case.refused.clone(),
         issues: case.issues.clone(),
         replay: replay_info,
+        basin_moves,
     };
     let markdown = markdown(&report);
     Ok(Diagnosis {
@@ -2015,6 +2050,23 @@ pub fn markdown(r: &Report) -> String {
             s,
             "Screening (fraction of the whitened residual energy removed at the best grid strength): {}.\n",
             items.join(", ")
+        );
+    }
+    for mv in &r.basin_moves {
+        let what = match mv.kind {
+            BasinKind::Null => {
+                "the null (nominal parameters alone); the selection restarted from it"
+            }
+            BasinKind::Current => "the current model; the step was repeated from it",
+        };
+        let _ = writeln!(
+            s,
+            "The joint fit of {} at step {} found a better point of {what}: whitened residual energy {:.1} → {:.1} ({:.1} % lower).\n",
+            mv.found_by,
+            mv.step + 1,
+            mv.sse_before,
+            mv.sse_after,
+            100.0 * (1.0 - mv.sse_after / mv.sse_before.max(1e-300))
         );
     }
     if !r.gap_after.cells.is_empty() {

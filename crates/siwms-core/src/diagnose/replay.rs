@@ -158,8 +158,8 @@ struct Inputs<'a> {
     t_cmd: &'a [f64],
     t_motor: Option<&'a [f64]>,
     /// Rotor angle ∫ω dt of the measured wheel speed (rad, 0 at t[0]), for the effects that
-    /// need the angle coherent over the run (the UEMF's stroke sequence): the replay's own
-    /// angle drifts by the open-loop ω error of every window.
+    /// need the angle coherent over the run (the UEMF's stroke sequence, the imbalance's
+    /// phase): the replay's own angle drifts by the open-loop ω error of every window.
     theta: Option<&'a [f64]>,
     t_onset: f64,
     t_drive: f64,
@@ -212,7 +212,7 @@ struct ReplaySys<'p, 'r, 'a> {
 impl ReplaySys<'_, '_, '_> {
     #[inline]
     fn extra(&mut self, t: f64, y: &[f64; N], z_b: f64) -> ExtraForces {
-        if self.addons.uemf.is_some() {
+        if self.addons.needs_angle() {
             // Both on the sample grid: one hint serves the two lookups at the same t.
             let tm = self.inputs.motor(t, &mut self.hint_m);
             let th = self.inputs.angle(t, &mut self.hint_m, y[idx::TH_MR]);
@@ -490,7 +490,7 @@ pub fn replay_with(
     let s_m = cumulative_trapezoid(t, v_m);
     let ic = plant.initial_condition(v_m[0]);
     // The measured rotor angle (trapezoid), only where an effect needs it.
-    let theta_m: Option<Vec<f64>> = addons.uemf.is_some().then(|| cumulative_trapezoid(t, w_m));
+    let theta_m: Option<Vec<f64>> = addons.needs_angle().then(|| cumulative_trapezoid(t, w_m));
     let inputs = Inputs {
         t,
         t_cmd,
@@ -519,6 +519,15 @@ pub fn replay_with(
         }
         for i in idx::Z_T..=idx::Z_S {
             y[i] += dq;
+        }
+        if addons.needs_angle() {
+            // The measured angle is 0 at t[0]: start the rotor at −ω t_pre so that the pre-roll
+            // turns the imbalance in the phase the run continues with (the tyre ring with it:
+            // their difference is the torsion). On a 60 km/h stop the first 0.1 s was 3.4×
+            // worse with the imbalance at its true phase than without it.
+            let th0 = y[idx::TH_MR] + y[idx::TH_MR + idx::VEL] * t_pre;
+            y[idx::TH_MR] -= th0;
+            y[idx::TH_T] -= th0;
         }
         let pre = Phase::PreRoll {
             t_drive: ic.t_drive,
@@ -624,7 +633,7 @@ pub fn replay_with(
             let (y, z_b) = (plant_part(ya), ya[Z_BRISTLE]);
             let mut dy = [0.0; N];
             let ph = inputs.phase(tq, hint);
-            let ex = if addons.uemf.is_some() {
+            let ex = if addons.needs_angle() {
                 let mut h = *hint;
                 let tm = inputs.motor(tq, &mut h);
                 let th = inputs.angle(tq, &mut h, y[idx::TH_MR]);

@@ -987,6 +987,7 @@ fn part2(effects: &[&str], remaining: &[&str]) -> Part2 {
             cells: vec![],
         },
         remaining: remaining.iter().map(|c| cell(c)).collect(),
+        basin_moves: vec![],
     }
 }
 
@@ -1265,4 +1266,80 @@ fn a_uemf_on_the_one_motor_on_run_is_named_with_its_stiffness() {
     let (case0, _) = case_from(&null);
     let d0 = diagnose(&case0, &DiagnoseOptions::default()).unwrap();
     assert!(d0.report.effects.is_empty(), "{:?}", d0.report.effects);
+}
+
+/// One 1.6 s ABS stop from 60 km/h with a pure once-per-revolution imbalance (no second
+/// harmonic), no parameter perturbation and little noise.
+const IMBALANCE_STOP: &str = r#"name = "imbalance stop"
+seed = 5
+truth_dt = 1e-5
+
+[sensors]
+v_vehicle = { noise_rms = 0.002 }
+omega_wheel = { noise_rms = 0.005 }
+az_body = { noise_rms = 0.005, bandwidth_hz = 200.0 }
+ax_body = { noise_rms = 0.005, bandwidth_hz = 200.0 }
+Fz_tire = { noise_rms = 1.0 }
+z_susp = { noise_rms = 1e-5 }
+az_axle = { noise_rms = 0.01, bandwidth_hz = 400.0 }
+
+[effects]
+static_eccentricity = { m_e_kgm = 0.03, second_harmonic = 0.0 }
+
+[[run]]
+id = "b60_B"
+manoeuvre = "abs_braking"
+v0_kmh = 60.0
+road_class = "B"
+road_seed = 21
+duration_s = 1.6
+"#;
+
+#[test]
+fn the_imbalance_keeps_its_phase_over_a_whole_stop() {
+    // The imbalance force turns with the rotor angle. The replay restarts ω from the
+    // measurements every window, and its own angle drifts by each window's open-loop ω error;
+    // the imbalance takes the measured angle ∫ω dt instead, and the pre-roll turns it in the
+    // phase the run continues with. At the truth's m_e and the best of 16 phases (±11°, up to
+    // 4 % of the signal left) the library form must explain the imbalance's signal in az_axle
+    // and Fz in the first third of the stop and in the last. Before, the pre-roll's imbalance
+    // at the state's own angle left 52 % of the first third (measured: 0.03 and 0.095 now).
+    let (case, _) = case_from(IMBALANCE_STOP);
+    let opts = DiagnoseOptions::default();
+    let run = &case.runs[0];
+    let n = run.t().len();
+    let thirds = |effects: &[effects::EffectValue]| -> [f64; 2] {
+        let a = analyse_run_with(&case, run, 0, &[], effects, &opts, None).unwrap();
+        let mut e = [0.0; 2];
+        for (ch, sigma) in [("az_axle", 0.01), ("Fz_tire", 1.0)] {
+            let r = a.series.resid[sensors::output_index(ch).unwrap()]
+                .as_ref()
+                .unwrap();
+            let m = r.len().min(n);
+            let w = |x: &[f64]| x.iter().map(|v| (v / sigma).powi(2)).sum::<f64>();
+            e[0] += w(&r[..m / 3]);
+            e[1] += w(&r[2 * m / 3..m]);
+        }
+        e
+    };
+    let e0 = thirds(&[]);
+    let best = (0..16)
+        .map(|k| {
+            thirds(&[effects::EffectValue {
+                id: effects::EffectId::StaticEccentricity,
+                values: vec![0.03],
+                per_run: vec![vec![k as f64 * core::f64::consts::TAU / 16.0]],
+            }])
+        })
+        .min_by(|a, b| (a[0] + a[1]).total_cmp(&(b[0] + b[1])))
+        .unwrap();
+    eprintln!("without {e0:?}, with the best phase {best:?}");
+    for (part, tol) in [(0, 0.1), (1, 0.15)] {
+        assert!(
+            best[part] < tol * e0[part],
+            "third {part}: {} of {}",
+            best[part],
+            e0[part]
+        );
+    }
 }
