@@ -659,10 +659,7 @@ pub(crate) fn test_effects(
     let mut moves: Vec<BasinMove> = Vec::new();
     'selection: loop {
         let mut model = null_start.clone();
-        let mut out = Outcome {
-            basin_moves: moves.clone(),
-            ..Outcome::default()
-        };
+        let mut out = Outcome::default();
         let mut r0 = fitter.resid(&model)?;
         // The null refit: the nominal parameters alone, with the objective and the budget of the
         // joint fits (plain least squares on all runs; the calibration before used a Huber loss
@@ -970,7 +967,6 @@ pub(crate) fn test_effects(
                         }
                         model = m;
                         r0 = r;
-                        out.basin_moves = moves.clone();
                         continue 'step;
                     }
                 }
@@ -1275,6 +1271,7 @@ pub(crate) fn test_effects(
             }
             step += 1;
         }
+        out.basin_moves = moves;
         return Ok(out);
     }
 }

@@ -505,7 +505,8 @@ pub struct RunSummary {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BasinKind {
-    /// The null (nominal parameters alone): the selection restarts from the new null (docs/diagnosis.md §8).
+    /// The null (nominal parameters alone): the selection restarts from the new null
+    /// (docs/diagnosis.md §8).
     Null,
     /// The current model (nominal parameters and the effects accepted so far): the step is
     /// repeated from it.
