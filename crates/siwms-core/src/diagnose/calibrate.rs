@@ -54,6 +54,9 @@ pub struct CalOptions {
     pub fd_step: f64,
     /// Trust-region iterations.
     pub max_iters: u64,
+    /// Cost evaluations of the derivative-free polish after the trust region ([`polish`]);
+    /// 0 skips it.
+    pub polish_evals: usize,
 }
 
 impl Default for CalOptions {
@@ -63,6 +66,7 @@ impl Default for CalOptions {
             prior_sigma: 0.25,
             fd_step: 2e-3,
             max_iters: 30,
+            polish_evals: 0,
         }
     }
 }
@@ -113,6 +117,9 @@ pub struct CalResult {
     pub cost_before: f64,
     /// Cost after.
     pub cost_after: f64,
+    /// Cost where the trust region stopped, before the [`polish`] (equal to `cost_after`
+    /// without one, or when it found nothing better).
+    pub cost_gradient: f64,
     /// Residual evaluations used.
     pub n_evals: usize,
     /// Effective-sample-size inflation applied to the covariance.
@@ -277,6 +284,14 @@ pub fn calibrate_spec(
             message: format!("the optimiser failed: {e}"),
         })?;
     let phi = res.state().get_best_param().cloned().unwrap_or(p0.clone());
+    let cost_gradient = Wrap(&prob).cost(&phi).unwrap_or(f64::NAN);
+    let phi = if opts.polish_evals > 0 && cost_gradient.is_finite() {
+        let scale: Vec<f64> = specs.iter().map(|s| s.prior_sigma).collect();
+        let cost = |p: &[f64]| Wrap(&prob).cost(&p.to_vec()).ok().filter(|c| c.is_finite());
+        polish(&cost, phi, cost_gradient, &scale, opts.polish_evals).0
+    } else {
+        phi
+    };
     let theta = prob.theta(&phi);
     // Covariance at the optimum, in θ (Jacobian wrt θ = J_φ / (dθ/dφ)).
     let (r, j_phi) = prob.jac(&phi)?;
@@ -318,9 +333,86 @@ pub fn calibrate_spec(
         correlation,
         cost_before,
         cost_after,
+        cost_gradient,
         n_evals,
         inflation,
     })
+}
+
+/// Step sizes of the [`polish`], in units of each unknown's prior σ: 16 % of it down to 1 %.
+pub const POLISH_STEPS: [f64; 5] = [0.16, 0.08, 0.04, 0.02, 0.01];
+
+/// Derivative-free polish of a minimum found by the trust region: the pattern search of
+/// Hooke and Jeeves from `x0` (cost `c0`). An exploratory sweep polls every coordinate by
+/// ± step·`scale[k]` (the last successful sign first) and keeps each better point; after a
+/// sweep that moved, the pattern move jumps on by the same displacement and explores there,
+/// and keeps jumping while that pays (so that a valley no axis follows is walked at a growing
+/// pace). When a sweep finds nothing the step is halved, through [`POLISH_STEPS`]. At most
+/// `max_evals` evaluations of `cost` (`None`: the model failed there, a rejected point).
+/// Returns the best point, its cost (never above `c0`) and the evaluations used.
+///
+/// Why: the braking replay's cost is rugged on a scale finer than the forward-difference
+/// step. Near the peak of the tyre's slip curve a 0.3 % change of the friction or of the
+/// sprung mass decides whether a replay window's wheel runs away, and the cost jumps by a
+/// factor of two or three. A gradient taken there points anywhere, and the trust region stops
+/// on a shelf of that roughness. On seed-2038 c002 it stopped at 7× the cost of the truth's
+/// parameters, on a broad slope that steps of a few per cent follow (docs/diagnosis.md §4).
+pub fn polish(
+    cost: &dyn Fn(&[f64]) -> Option<f64>,
+    x0: Vec<f64>,
+    c0: f64,
+    scale: &[f64],
+    max_evals: usize,
+) -> (Vec<f64>, f64, usize) {
+    let mut evals = 0usize;
+    // Direction of the last success on each axis: polled first.
+    let mut sign = vec![1.0; x0.len()];
+    let eval = |x: &[f64], evals: &mut usize| -> Option<f64> {
+        if *evals >= max_evals {
+            return None;
+        }
+        *evals += 1;
+        cost(x).filter(|c| c.is_finite())
+    };
+    // One exploratory sweep around (z, cz); returns the point it ends at and its cost.
+    let mut explore = |mut z: Vec<f64>, mut cz: f64, step: f64, evals: &mut usize| {
+        for k in 0..z.len() {
+            for s in [sign[k], -sign[k]] {
+                let mut y = z.clone();
+                y[k] += s * step * scale[k];
+                if let Some(cy) = eval(&y, evals).filter(|cy| *cy < cz) {
+                    (z, cz, sign[k]) = (y, cy, s);
+                    break;
+                }
+            }
+        }
+        (z, cz)
+    };
+    let (mut base, mut cb) = (x0, c0);
+    for step in POLISH_STEPS {
+        loop {
+            let (mut x, mut cx) = explore(base.clone(), cb, step, &mut evals);
+            if cx >= cb {
+                break;
+            }
+            // Pattern moves: base → x, on by x − base, explore there.
+            loop {
+                let p: Vec<f64> = x.iter().zip(&base).map(|(a, b)| 2.0 * a - b).collect();
+                (base, cb) = (x.clone(), cx);
+                let cp = eval(&p, &mut evals).unwrap_or(f64::INFINITY);
+                let (y, cy) = explore(p, cp, step, &mut evals);
+                if cy < cb {
+                    (x, cx) = (y, cy);
+                } else {
+                    break;
+                }
+            }
+            if evals >= max_evals {
+                return (base, cb, evals);
+            }
+        }
+    }
+    (base, cb, evals)
 }
 
 /// 1 + 2 Σ_{k≥1} ρ_k over the lags until ρ first drops below 0.05 (at most 200): the variance
@@ -396,5 +488,60 @@ mod tests {
         };
         let e = calibrate(&g, 1, &CalOptions::default()).unwrap_err();
         assert!(e.to_string().contains("starting point"), "{e}");
+    }
+
+    #[test]
+    fn the_polish_crosses_a_rugged_shelf_that_stops_the_trust_region() {
+        // y = a·x, a = e^0.2, seen through a staircase: the model only responds to θ in steps
+        // of 0.02, so a forward difference of 2e-3 sees a flat cost almost everywhere (as the
+        // braking replay's cost is flat-then-jumping on the friction's fine scale). The trust
+        // region stops where it starts; the pattern search walks down the stairs.
+        let xs: Vec<f64> = (0..200).map(|i| i as f64 / 200.0).collect();
+        let ys: Vec<f64> = xs.iter().map(|x| 0.2f64.exp() * x).collect();
+        let f = |th: &[f64]| -> Result<Vec<f64>> {
+            Ok(line_residuals(&xs, &ys, (th[0] / 0.02).floor() * 0.02))
+        };
+        let plain = calibrate(&f, 1, &CalOptions::default()).unwrap();
+        assert!(plain.factors[0].ln().abs() < 0.05, "{:?}", plain.factors);
+        assert_eq!(plain.cost_gradient, plain.cost_after);
+        let opts = CalOptions {
+            polish_evals: 64,
+            ..CalOptions::default()
+        };
+        let r = calibrate(&f, 1, &opts).unwrap();
+        assert!((r.factors[0].ln() - 0.2).abs() < 0.03, "{:?}", r.factors);
+        assert!(
+            r.cost_after < 1e-3 * r.cost_gradient,
+            "{} {}",
+            r.cost_after,
+            r.cost_gradient
+        );
+    }
+
+    #[test]
+    fn the_polish_follows_a_diagonal_valley_keeps_its_budget_and_rejects_failed_points() {
+        // A narrow valley along x0 = x1 (no axis follows it), minimum at (0.3, 0.3), and a
+        // model that fails for x1 > 0.2: the search stops at the wall, never on it.
+        let calls = std::cell::Cell::new(0usize);
+        let cost = |x: &[f64]| -> Option<f64> {
+            calls.set(calls.get() + 1);
+            (x[1] <= 0.2).then(|| 100.0 * (x[0] - x[1]).powi(2) + (x[0] + x[1] - 0.6).powi(2))
+        };
+        let c0 = cost(&[0.0, 0.0]).unwrap();
+        calls.set(0);
+        let (x, c, evals) = polish(&cost, vec![0.0, 0.0], c0, &[1.0, 1.0], 200);
+        assert_eq!(evals, calls.get());
+        assert!(evals <= 200);
+        // The constrained minimum, on the wall x1 = 0.2, costs 0.0396 (0.11 c0).
+        assert!(c < 0.15 * c0, "{c} {c0}");
+        assert!(
+            x[1] <= 0.2 && x[1] > 0.15 && (x[0] - x[1]).abs() < 0.03,
+            "{x:?}"
+        );
+        // A budget of three evaluations is kept, and the result is never worse than the start.
+        calls.set(0);
+        let (_, c3, e3) = polish(&cost, vec![0.0, 0.0], c0, &[1.0, 1.0], 3);
+        assert_eq!((e3, calls.get()), (3, 3));
+        assert!(c3 <= c0);
     }
 }

@@ -894,6 +894,7 @@ pub(crate) fn test_effects(
                 };
                 let cal = CalOptions {
                     max_iters: h.fit_iters,
+                    polish_evals: 0,
                     ..opts.cal
                 };
                 let mut fit = calibrate_spec(&f, &specs, &cal)
@@ -1378,6 +1379,7 @@ fn challenge(
     // adds a single unknown.
     let cal = CalOptions {
         max_iters: (h.fit_iters / 2).max(3),
+        polish_evals: 0,
         ..opts.cal
     };
     let mut best: Option<Challenger> = None;

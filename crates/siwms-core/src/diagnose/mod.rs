@@ -201,7 +201,10 @@ impl Default for DiagnoseOptions {
                 CalParam::CSus,
                 CalParam::MuScale,
             ],
-            cal: CalOptions::default(),
+            cal: CalOptions {
+                polish_evals: NOMINAL_POLISH_EVALS,
+                ..CalOptions::default()
+            },
             sig_ratio: 16.0,
             min_share: 0.02,
             min_excess: 1e-5,
@@ -456,6 +459,9 @@ pub struct CalibrationReport {
     pub cost_before: f64,
     /// Cost after.
     pub cost_after: f64,
+    /// Cost where the trust region stopped, before the derivative-free polish
+    /// (docs/diagnosis.md §4).
+    pub cost_gradient: f64,
     /// Replays of the training set.
     pub n_evals: usize,
     /// Covariance inflation for correlated residuals.
@@ -1158,6 +1164,12 @@ fn map_runs<T: Send>(
     runs.iter().map(f).collect()
 }
 
+/// Evaluation budget of the derivative-free polish ([`calibrate::polish`]) of the nominal
+/// calibration and of part 2's null refit (the effects' joint fits start from the polished
+/// point and have none): about a quarter of a minute of the replay of a five-run case on
+/// two cores.
+pub const NOMINAL_POLISH_EVALS: usize = 64;
+
 /// Channels used by the calibration.
 // v_vehicle and omega_wheel are re-initialised at every window: their residuals are dominated
 // by the amplification of reset errors by the open-loop wheel dynamics, not by the parameters.
@@ -1782,6 +1794,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         calibration.correlation = r.correlation.clone();
         calibration.cost_before = r.cost_before;
         calibration.cost_after = r.cost_after;
+        calibration.cost_gradient = r.cost_gradient;
         calibration.n_evals = r.n_evals;
         calibration.inflation = r.inflation;
         calibration.training_runs = training.clone();
@@ -1968,9 +1981,10 @@ pub fn markdown(r: &Report) -> String {
         }
         let _ = writeln!(
             s,
-            "\nCost ½χ² {:.4e} → {:.4e} in {} replays of the training set ({}); covariance inflated ×{:.1} for correlated residuals.\n",
+            "\nCost ½χ² {:.4e} → {:.4e} (the trust region's {:.4e}, polished) in {} replays of the training set ({}); covariance inflated ×{:.1} for correlated residuals.\n",
             r.calibration.cost_before,
             r.calibration.cost_after,
+            r.calibration.cost_gradient,
             r.calibration.n_evals,
             r.calibration.training_runs.join(", "),
             r.calibration.inflation
