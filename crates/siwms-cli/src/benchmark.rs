@@ -587,7 +587,8 @@ fn diagnosis(a: DiagnosisBenchArgs) -> Result<()> {
             "ranking": outcome.ranking,
             "top1": score::top1(&truth, &outcome),
             "top3": score::top3(&truth, &outcome),
-            "heldout_shrink": outcome.first_shrink,
+            "heldout_shrink": outcome.case_shrink,
+            "first_effect_shrink": outcome.first_shrink,
             "oracle_shrink": outcome.oracle_shrink,
             "diagnosis_wall_s": dg.wall_s,
             "generation_wall_s": s.gen_wall_s,
@@ -650,7 +651,7 @@ fn diagnosis(a: DiagnosisBenchArgs) -> Result<()> {
             } else {
                 "no"
             },
-            o.first_shrink.map_or("-".into(), |s| format!("{s:.3}")),
+            o.case_shrink.map_or("-".into(), |s| format!("{s:.3}")),
             o.wall_s
         ));
     }

@@ -193,6 +193,22 @@ fn ranking_is_effects_then_candidates_by_evidence() {
         vec!["brake_lag", "accel_lowpass", "susp_friction", "uemf"]
     );
     assert_eq!(o.first_shrink, Some(0.8));
+    assert_eq!(o.case_shrink, Some(0.8));
+}
+
+#[test]
+fn a_case_shrinks_by_all_its_reported_effects_chained() {
+    // Two steps of 0.5 and 0.6, each relative to the model before it: 1 − 0.5·0.4 = 0.8.
+    let r = report(
+        "effect",
+        &[("damper_asymmetry", 0.5), ("susp_friction", 0.6)],
+        &[],
+    );
+    let o = outcome_from_report(&r, 1.0);
+    assert_eq!(o.first_shrink, Some(0.5));
+    assert!((o.case_shrink.unwrap() - 0.8).abs() < 1e-12);
+    let none = outcome_from_report(&report("none", &[], &[]), 1.0);
+    assert_eq!(none.case_shrink, None);
 }
 
 #[test]
@@ -344,8 +360,9 @@ fn summary_buckets_confusion_fp_and_out_of_library() {
         1
     );
     assert_eq!(s.confusion["uemf"]["error"], 1);
-    // Shrink over correct top-1 (a 0.9, b 0.7, f 0.8): median 0.8; no oracle yet.
-    assert_eq!(s.median_shrink, Some(0.8));
+    // Shrink over correct top-1, a case's steps chained (a 0.9, b 0.7, f 1 − 0.2·0.4 = 0.92):
+    // median 0.9 (the first step of f alone, 0.8, would have made it 0.8); no oracle yet.
+    assert_eq!(s.median_shrink, Some(0.9));
     assert_eq!(s.median_shrink_over_oracle, None);
     // Wall: the 10 diagnosed cases 10..100 s.
     assert_eq!(s.wall_median_s, Some(55.0));

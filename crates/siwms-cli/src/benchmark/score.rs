@@ -56,6 +56,11 @@ pub struct Outcome {
     pub effects: Vec<String>,
     /// Held-out shrink of the first accepted effect.
     pub first_shrink: Option<f64>,
+    /// Held-out shrink of the case, all accepted effects chained: 1 − Π(1 − s_i) over the
+    /// steps' `heldout_shrink` (each step's shrink on its affected channels, relative to the
+    /// model before it). Equal to `first_shrink` for one effect; for a pair found whole it is
+    /// how far the gap shrinks once both are added, which the first step alone is not.
+    pub case_shrink: Option<f64>,
     /// Held-out shrink of all accepted effects together, all channels: 1 − Π(1 − s_i) over
     /// the steps' `heldout_shrink_all_channels` (the quantity the oracle is scored on).
     pub combined_shrink: Option<f64>,
@@ -89,6 +94,12 @@ pub fn outcome_from_report(report: &Value, wall_s: f64) -> Outcome {
     let eff = entries("effects");
     let effects: Vec<String> = eff.iter().filter_map(id_of).collect();
     let first_shrink = eff.first().and_then(|e| num(e, "heldout_shrink"));
+    let case_shrink = first_shrink.map(|_| {
+        1.0 - eff
+            .iter()
+            .filter_map(|e| num(e, "heldout_shrink"))
+            .fold(1.0, |p, s| p * (1.0 - s))
+    });
     let combined_shrink = (!eff.is_empty()).then(|| {
         1.0 - eff
             .iter()
@@ -129,6 +140,7 @@ pub fn outcome_from_report(report: &Value, wall_s: f64) -> Outcome {
         status,
         effects,
         first_shrink,
+        case_shrink,
         combined_shrink,
         ranking,
         wall_s,
@@ -350,7 +362,7 @@ pub fn score(cases: &[(Truth, Outcome)]) -> Summary {
                     pboth += usize::from(all_found(t, o));
                 }
                 if hit1 {
-                    if let Some(s) = o.first_shrink {
+                    if let Some(s) = o.case_shrink {
                         shrinks.push(s);
                     }
                     if let (Some(c), Some(os)) =
@@ -487,7 +499,7 @@ pub fn table(s: &Summary) -> String {
         s.ool_given_library_effect.show()
     ));
     out.push_str(&format!(
-        "| median held-out shrink (correct top-1, n = {}) | {} | >= 0.75 | {} |\n",
+        "| median held-out shrink (correct top-1, reported effects chained, n = {}) | {} | >= 0.75 | {} |\n",
         s.n_shrink,
         opt(s.median_shrink, 3),
         v("median_heldout_shrink")
