@@ -808,13 +808,13 @@ pub fn stroke_weight(theta: f64, phase: f64) -> f64 {
 }
 
 /// Brake-lag input stage: the applied torque is the command delayed by `dead` and passed
-/// through a first-order lag `tau` (exact discretisation on the sample grid, linear
-/// interpolation of the delayed command).
+/// through a first-order lag `tau` ([`super::signal::first_order_step`]: exact for the linear interpolation
+/// of the delayed command between samples).
 pub fn lag_input(t: &[f64], u: &[f64], tau: f64, dead: f64) -> Vec<f64> {
     let n = t.len();
     let mut out = Vec::with_capacity(n);
     let mut hint = 0usize;
-    let mut y = 0.0;
+    let (mut y, mut ud_prev) = (0.0, 0.0);
     for i in 0..n {
         let td = t[i] - dead;
         let ud = if td <= t[0] {
@@ -825,23 +825,23 @@ pub fn lag_input(t: &[f64], u: &[f64], tau: f64, dead: f64) -> Vec<f64> {
         if i == 0 {
             y = ud;
         } else {
-            let a = 1.0 - (-(t[i] - t[i - 1]) / tau.max(1e-9)).exp();
-            y += a * (ud - y);
+            y = super::signal::first_order_step(y, ud_prev, ud, t[i] - t[i - 1], tau.max(0.0));
         }
+        ud_prev = ud;
         out.push(y);
     }
     out
 }
 
-/// Accelerometer low-pass of the library: first order at `fc` (Hz), exact discretisation.
+/// Accelerometer low-pass of the library: first order at `fc` (Hz), exact for the linear
+/// interpolation of the samples ([`super::signal::first_order_step`]).
 pub fn lowpass(t: &[f64], x: &[f64], fc: f64) -> Vec<f64> {
     let mut out = Vec::with_capacity(x.len());
-    let w = core::f64::consts::TAU * fc;
+    let tau = 1.0 / (core::f64::consts::TAU * fc);
     let mut y = x.first().copied().unwrap_or(0.0);
     for i in 0..x.len() {
         if i > 0 {
-            let a = 1.0 - (-w * (t[i] - t[i - 1])).exp();
-            y += a * (x[i] - y);
+            y = super::signal::first_order_step(y, x[i - 1], x[i], t[i] - t[i - 1], tau);
         }
         out.push(y);
     }
@@ -1196,6 +1196,53 @@ mod tests {
         let q = core::f64::consts::FRAC_PI_2;
         assert!((stroke_weight(th + core::f64::consts::TAU / 6.0, 0.0) - 1.0).abs() < 1e-12);
         assert!(stroke_weight(th, q * 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_lag_and_the_lowpass_follow_a_ramp_exactly_their_time_constant_late() {
+        // A ramp sampled at 1 kHz: in steady state the output is the input τ (+ dead) earlier,
+        // for lags shorter than, equal to and longer than the sample period. The old step
+        // (the interval's end value held) gave e·h/(1 − e): 0.16 ms for τ = 0.5 ms.
+        let t: Vec<f64> = (0..400).map(|i| i as f64 * 1e-3).collect();
+        let u: Vec<f64> = t.iter().map(|x| 1e3 * x).collect();
+        for tau in [2e-4, 5e-4, 1e-3, 5e-3] {
+            for dead in [0.0, 2.5e-3] {
+                let y = lag_input(&t, &u, tau, dead);
+                let lag = (u[399] - y[399]) / 1e3;
+                assert!(
+                    (lag - tau - dead).abs() < 1e-9,
+                    "τ {tau} dead {dead}: {lag}"
+                );
+            }
+            let fc = 1.0 / (core::f64::consts::TAU * tau);
+            let y = lowpass(&t, &u, fc);
+            assert!(((u[399] - y[399]) / 1e3 - tau).abs() < 1e-9);
+        }
+        // No lag is no lag; a constant stays.
+        let y = lag_input(&t, &u, 0.0, 0.0);
+        assert!((y[399] - u[399]).abs() < 1e-9);
+        let c = lowpass(&t, &[3.0; 400], 50.0);
+        assert!(c.iter().all(|v| (v - 3.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn the_lowpass_at_a_coarse_sampling_has_the_continuous_filters_gain_and_phase() {
+        // f_c = 200 Hz sampled at 1 kHz, a 50 Hz sine: the continuous first-order filter has
+        // gain 1/√(1 + 0.25²) = 0.970 and phase −atan(0.25) = −14.0°. (The old step: −6.9°.)
+        let h = 1e-3;
+        let t: Vec<f64> = (0..4000).map(|i| i as f64 * h).collect();
+        let w = core::f64::consts::TAU * 50.0;
+        let x: Vec<f64> = t.iter().map(|t| (w * t).sin()).collect();
+        let y = lowpass(&t, &x, 200.0);
+        let (mut a, mut b) = (0.0, 0.0);
+        for (ti, yi) in t.iter().zip(&y).skip(1000) {
+            a += yi * (w * ti).sin();
+            b += yi * (w * ti).cos();
+        }
+        let n = 3000.0 / 2.0;
+        let (gain, phase) = ((a / n).hypot(b / n), (b / n).atan2(a / n).to_degrees());
+        assert!((gain - 0.970).abs() < 0.01, "{gain}");
+        assert!((phase + 14.04).abs() < 0.5, "{phase}");
     }
 
     #[test]

@@ -92,6 +92,29 @@ impl FirstOrder {
     }
 }
 
+/// One exact step of the first-order lag τẏ = u − y over `h` s, the input linear from `u0`
+/// to `u1` over the step (first-order hold, the input the replay applies between samples):
+/// y₁ = e·y₀ + u₁ − e·u₀ − τ·s·(1 − e), e = e^{−h/τ}, s = (u₁ − u₀)/h. A ramp is followed
+/// exactly τ late and a constant exactly, at any h/τ (τ → 0: y₁ = u₁). [`FirstOrder`] is the
+/// same step, its coefficients computed once for a uniform h; this one takes any h (the
+/// effect library's lag and low-pass, `diagnose::effects`).
+///
+/// Before, the library's lag and low-pass held the interval's end value over it,
+/// y₁ = e·y₀ + (1 − e)·u₁: a ramp then lags by e·h/(1 − e) instead of τ, about τ − h/2 for
+/// τ ≫ h and almost nothing for τ ≲ h/2 (0.16 ms instead of 0.5 ms at 1 kHz), so the fitted τ
+/// and f_c were biased, and more so the faster the lag or the higher the corner.
+pub fn first_order_step(y0: f64, u0: f64, u1: f64, h: f64, tau: f64) -> f64 {
+    if h.is_nan() || h <= 0.0 {
+        return y0;
+    }
+    if tau <= 1e-9 * h {
+        return u1;
+    }
+    let e = (-h / tau).exp();
+    let one_minus_e = -(-h / tau).exp_m1();
+    e * y0 + u1 - e * u0 - (u1 - u0) * (tau / h) * one_minus_e
+}
+
 /// Band-pass [lo, hi] Hz as a cascade of two Butterworth high-passes and two low-passes
 /// (fourth order each side); `lo = 0` omits the high-pass, `hi ≥ Nyquist` the low-pass.
 /// Run forward and backward (zero phase).
