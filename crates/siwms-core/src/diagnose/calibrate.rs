@@ -283,14 +283,18 @@ pub fn calibrate_spec(
             name: "calibration".into(),
             message: format!("the optimiser failed: {e}"),
         })?;
-    let phi = res.state().get_best_param().cloned().unwrap_or(p0.clone());
-    let cost_gradient = Wrap(&prob).cost(&phi).unwrap_or(f64::NAN);
-    let phi = if opts.polish_evals > 0 && cost_gradient.is_finite() {
+    // The trust region's best point and its cost (the start's when it found none better).
+    let (phi, cost_gradient) = match res.state().get_best_param() {
+        Some(p) => (p.clone(), res.state().get_best_cost()),
+        None => (p0.clone(), cost_before),
+    };
+    let (phi, cost_after) = if opts.polish_evals > 0 && cost_gradient.is_finite() {
         let scale: Vec<f64> = specs.iter().map(|s| s.prior_sigma).collect();
         let cost = |p: &[f64]| Wrap(&prob).cost(&p.to_vec()).ok().filter(|c| c.is_finite());
-        polish(&cost, phi, cost_gradient, &scale, opts.polish_evals).0
+        let (p, c, _) = polish(&cost, phi, cost_gradient, &scale, opts.polish_evals);
+        (p, c)
     } else {
-        phi
+        (phi, cost_gradient)
     };
     let theta = prob.theta(&phi);
     // Covariance at the optimum, in θ (Jacobian wrt θ = J_φ / (dθ/dφ)).
@@ -322,7 +326,6 @@ pub fn calibrate_spec(
                 .collect()
         })
         .collect();
-    let cost_after = Wrap(&prob).cost(&phi).unwrap_or(f64::NAN);
     let n_evals = *prob.evals.lock().expect("lock");
     Ok(CalResult {
         factors: theta.iter().map(|t| t.exp()).collect(),

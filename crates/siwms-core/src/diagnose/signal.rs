@@ -64,13 +64,11 @@ pub struct FirstOrder {
 impl FirstOrder {
     /// Bandwidth `fc` Hz at sample period `dt`.
     pub fn new(fc: f64, dt: f64) -> Self {
-        let tau = 1.0 / (2.0 * PI * fc);
-        let a = (-dt / tau).exp();
-        let r = tau / dt * (1.0 - a);
+        let [a, b0, b1] = first_order_coeffs(dt, 1.0 / (2.0 * PI * fc));
         Self {
             a,
-            b0: 1.0 - r,
-            b1: r - a,
+            b0,
+            b1,
             y: 0.0,
             x_prev: 0.0,
             started: false,
@@ -107,12 +105,20 @@ pub fn first_order_step(y0: f64, u0: f64, u1: f64, h: f64, tau: f64) -> f64 {
     if h.is_nan() || h <= 0.0 {
         return y0;
     }
+    let [a, b0, b1] = first_order_coeffs(h, tau);
+    a * y0 + b0 * u1 + b1 * u0
+}
+
+/// Coefficients [a, b0, b1] of the exact first-order-hold step y₁ = a·y₀ + b0·u₁ + b1·u₀ of
+/// τẏ = u − y over h > 0: a = e^{−h/τ}, b0 = 1 − r, b1 = r − a, r = (τ/h)(1 − a); τ → 0 is
+/// y₁ = u₁.
+fn first_order_coeffs(h: f64, tau: f64) -> [f64; 3] {
     if tau <= 1e-9 * h {
-        return u1;
+        return [0.0, 1.0, 0.0];
     }
-    let e = (-h / tau).exp();
-    let one_minus_e = -(-h / tau).exp_m1();
-    e * y0 + u1 - e * u0 - (u1 - u0) * (tau / h) * one_minus_e
+    let a = (-h / tau).exp();
+    let r = tau / h * -(-h / tau).exp_m1();
+    [a, 1.0 - r, r - a]
 }
 
 /// Band-pass [lo, hi] Hz as a cascade of two Butterworth high-passes and two low-passes
