@@ -72,7 +72,9 @@ impl Default for CalOptions {
 }
 
 /// One unknown of a general calibration: θ = centre + bound·tanh(φ/bound), prior
-/// θ ~ N(centre, prior_sigma²), search started at `start`.
+/// θ ~ N(centre, prior_sigma²), search started at `start`; or, when `periodic`, an angle θ =
+/// centre + φ with no bound (the model is periodic in it; a tanh bound would freeze an angle
+/// started near ±bound: at 0.98·bound its dθ/dφ is 0.04).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalSpec {
     /// Centre of the bounds and of the prior.
@@ -83,6 +85,8 @@ pub struct CalSpec {
     pub prior_sigma: f64,
     /// Starting value (inside the bounds).
     pub start: f64,
+    /// An angle: unbounded, `bound` is its half-period (the polish's step scale).
+    pub periodic: bool,
 }
 
 impl CalSpec {
@@ -93,6 +97,58 @@ impl CalSpec {
             bound: opts.bound,
             prior_sigma: opts.prior_sigma,
             start: 0.0,
+            periodic: false,
+        }
+    }
+
+    /// θ of the search coordinate φ.
+    #[inline]
+    pub fn theta_of(&self, phi: f64) -> f64 {
+        if self.periodic {
+            self.center + phi
+        } else {
+            self.center + self.bound * (phi / self.bound).tanh()
+        }
+    }
+
+    /// The search coordinate φ of θ (inside 0.98 of the bounds).
+    pub fn phi_of(&self, theta: f64) -> f64 {
+        if self.periodic {
+            theta - self.center
+        } else {
+            let u = ((theta - self.center) / self.bound).clamp(-0.98, 0.98);
+            self.bound * u.atanh()
+        }
+    }
+
+    /// dθ/dφ at φ.
+    pub fn dtheta_dphi(&self, phi: f64) -> f64 {
+        if self.periodic {
+            1.0
+        } else {
+            1.0 - (phi / self.bound).tanh().powi(2)
+        }
+    }
+
+    /// Forward-difference step in φ: `base`, but at most 1/250 of the half-width of a bounded
+    /// unknown. A log-factor (half-width ≥ 0.5) keeps `base`; a linear one in seconds does not
+    /// take a step of `base` seconds: 2 ms on a brake dead time of 0–40 ms, 0.7 ms on a
+    /// tone-ring latency of 0–10 ms whose truth was 0.2 ms (seed-2039 c006: the latency stayed
+    /// at its start).
+    pub fn fd_step(&self, base: f64) -> f64 {
+        if self.periodic {
+            base
+        } else {
+            base.min(self.bound / 250.0)
+        }
+    }
+
+    /// Step scale of the derivative-free polish: the prior σ, or the half-period of an angle.
+    pub fn step_scale(&self) -> f64 {
+        if self.periodic {
+            self.bound
+        } else {
+            self.prior_sigma
         }
     }
 }
@@ -148,7 +204,7 @@ impl Problem<'_> {
     fn theta(&self, phi: &[f64]) -> Vec<f64> {
         phi.iter()
             .zip(&self.specs)
-            .map(|(p, s)| s.center + s.bound * (p / s.bound).tanh())
+            .map(|(p, s)| s.theta_of(*p))
             .collect()
     }
 
@@ -176,11 +232,12 @@ impl Problem<'_> {
         let m = r0.len();
         let mut j = DMatrix::zeros(m, phi.len());
         for k in 0..phi.len() {
+            let h = self.specs[k].fd_step(self.opts.fd_step);
             let mut p = phi.to_vec();
-            p[k] += self.opts.fd_step;
+            p[k] += h;
             let r1 = self.residuals(&p)?;
             for i in 0..m {
-                j[(i, k)] = (r1[i] - r0[i]) / self.opts.fd_step;
+                j[(i, k)] = (r1[i] - r0[i]) / h;
             }
         }
         *self.cache.lock().expect("lock") = Some((phi.to_vec(), r0.clone(), j.clone()));
@@ -256,13 +313,7 @@ pub fn calibrate_spec(
         evals: Mutex::new(0),
         cache: Mutex::new(None),
     };
-    let p0: Vec<f64> = specs
-        .iter()
-        .map(|s| {
-            let u = ((s.start - s.center) / s.bound).clamp(-0.98, 0.98);
-            s.bound * u.atanh()
-        })
-        .collect();
+    let p0: Vec<f64> = specs.iter().map(|s| s.phi_of(s.start)).collect();
     // At the start a failing model is an error (nothing to improve on).
     let cost_before = prob.residuals(&p0).map_err(|e| Error::InvalidInput {
         name: "calibration".into(),
@@ -289,7 +340,7 @@ pub fn calibrate_spec(
         None => (p0.clone(), cost_before),
     };
     let (phi, cost_after) = if opts.polish_evals > 0 && cost_gradient.is_finite() {
-        let scale: Vec<f64> = specs.iter().map(|s| s.prior_sigma).collect();
+        let scale: Vec<f64> = specs.iter().map(CalSpec::step_scale).collect();
         let cost = |p: &[f64]| Wrap(&prob).cost(&p.to_vec()).ok().filter(|c| c.is_finite());
         let (p, c, _) = polish(&cost, phi, cost_gradient, &scale, opts.polish_evals);
         (p, c)
@@ -301,8 +352,7 @@ pub fn calibrate_spec(
     let (r, j_phi) = prob.jac(&phi)?;
     let mut j = j_phi.clone();
     for k in 0..n_params {
-        let b = specs[k].bound;
-        let d: f64 = 1.0 - (phi[k] / b).tanh().powi(2);
+        let d = specs[k].dtheta_dphi(phi[k]);
         for i in 0..j.nrows() {
             j[(i, k)] /= d.max(1e-6);
         }
@@ -459,6 +509,49 @@ mod tests {
         let err = r.factors[0].ln() - 0.2;
         assert!(err.abs() < 3.0 * r.sigma_log[0], "{err} {}", r.sigma_log[0]);
         assert!(r.sigma_log[0] < 0.01);
+    }
+
+    #[test]
+    fn an_angle_crosses_its_half_period_where_a_bounded_one_freezes() {
+        // y = sin(ωt + θ*), θ* = 3.0 rad, fitted from θ = −3.0 (0.28 rad away across ±π).
+        let ts: Vec<f64> = (0..200).map(|i| i as f64 * 0.01).collect();
+        let truth = 3.0;
+        let f = |th: &[f64]| -> Result<Vec<f64>> {
+            Ok(ts
+                .iter()
+                .map(|t| ((6.0 * t + truth).sin() - (6.0 * t + th[0]).sin()) / 0.01)
+                .collect())
+        };
+        let spec = |periodic: bool| CalSpec {
+            center: 0.0,
+            bound: core::f64::consts::PI,
+            prior_sigma: if periodic {
+                100.0
+            } else {
+                core::f64::consts::PI
+            },
+            start: -3.0,
+            periodic,
+        };
+        let opts = CalOptions::default();
+        let r = calibrate_spec(&f, &[spec(true)], &opts).unwrap();
+        let err = (r.theta[0] - truth).rem_euclid(core::f64::consts::TAU);
+        let err = err.min(core::f64::consts::TAU - err);
+        assert!(err < 1e-4, "angle off by {err} rad (θ = {})", r.theta[0]);
+        // The same angle with a tanh bound at ±π cannot pass −π: it ends far from the truth.
+        let b = calibrate_spec(&f, &[spec(false)], &opts).unwrap();
+        assert!(
+            b.theta[0] > -core::f64::consts::PI && b.theta[0] < -2.9,
+            "{}",
+            b.theta[0]
+        );
+        // The mapping of a periodic spec is the identity, with unit slope.
+        let s = spec(true);
+        assert_eq!(
+            (s.theta_of(7.0), s.phi_of(7.0), s.dtheta_dphi(7.0)),
+            (7.0, 7.0, 1.0)
+        );
+        assert_eq!(s.step_scale(), core::f64::consts::PI);
     }
 
     #[test]

@@ -83,6 +83,9 @@ pub struct ParamSpec {
     pub scale: Scale,
     /// One parameter per run (a nuisance, e.g. an unknown angular phase) instead of one per case.
     pub per_run: bool,
+    /// An angle, periodic over [lo, hi): the fit leaves it unbounded and without a prior (every
+    /// angle is equally likely) and reports it wrapped into the interval.
+    pub periodic: bool,
 }
 
 impl ParamSpec {
@@ -99,6 +102,16 @@ impl ParamSpec {
         match self.scale {
             Scale::Log => t.exp(),
             Scale::Linear => t,
+        }
+    }
+
+    /// `v` wrapped into [lo, hi) when the parameter is periodic, else unchanged.
+    pub fn wrap(&self, v: f64) -> f64 {
+        if self.periodic && v.is_finite() && !(self.lo..self.hi).contains(&v) {
+            let period = self.hi - self.lo;
+            self.lo + (v - self.lo).rem_euclid(period)
+        } else {
+            v
         }
     }
 
@@ -144,6 +157,7 @@ const fn pspec(
         hi,
         scale,
         per_run: false,
+        periodic: false,
     }
 }
 
@@ -170,6 +184,7 @@ const PHASE_PER_RUN: ParamSpec = ParamSpec {
     hi: core::f64::consts::PI,
     scale: Scale::Linear,
     per_run: true,
+    periodic: true,
 };
 const P_STATIC_ECCENTRICITY: [ParamSpec; 2] = [
     pspec("m_e_kgm", "kg·m", 1e-5, 0.1, Scale::Log),
@@ -911,6 +926,15 @@ mod tests {
 
     fn state() -> [f64; N] {
         [0.0; N]
+    }
+
+    #[test]
+    fn a_phase_wraps_into_its_period_and_other_parameters_do_not() {
+        let pi = core::f64::consts::PI;
+        assert!((PHASE_PER_RUN.wrap(3.0 * pi + 0.1) - (-pi + 0.1)).abs() < 1e-12);
+        assert!((PHASE_PER_RUN.wrap(-pi - 0.2) - (pi - 0.2)).abs() < 1e-12);
+        assert_eq!(PHASE_PER_RUN.wrap(0.3), 0.3);
+        assert_eq!(P_BRAKE_LAG[1].wrap(0.5), 0.5);
     }
 
     #[test]

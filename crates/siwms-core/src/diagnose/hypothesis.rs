@@ -299,6 +299,62 @@ fn scaled_step(id: EffectId, g: f64, dd: f64, dr: f64, e0: f64) -> Option<(f64, 
     Some((pred, main))
 }
 
+/// Phases and strength of an effect with a per-run phase from its replays at the phases 0, π/2,
+/// π and −π/2 (`quad`, each all runs) at strength `g`. A force that is linear in the effect and
+/// rotates with the phase φ makes each run's residual r_k(φ) = c_k + A_k cos φ + B_k sin φ, so
+/// the four replays give A_k = (r(0) − r(π))/2, B_k = (r(π/2) − r(−π/2))/2 and c_k their mean.
+/// Each run's phase minimises ‖c_k + u A_k + w B_k‖² over (u, w) (φ_k = atan2(w, u)); the
+/// common strength factor a then minimises Σ_k ‖c_k + a (cos φ_k A_k + sin φ_k B_k)‖²
+/// (0 < a ≤ 3, like [`scaled_step`]). Returns (strength, phases), or None when no run responds
+/// or the replays' layouts differ. Without it the fit starts from the best of the four phases,
+/// up to 45° off (residual share sin² 45° = ½), and the trust region's steps on the braking
+/// replay's rough cost do not move it (seed-2039 c014: a 3.8× eccentricity stayed at its grid
+/// phases, held-out shrink 0.42).
+fn phase_quadrature(quad: &[Vec<RunResid>], id: EffectId, g: f64) -> Option<(f64, Vec<f64>)> {
+    let n_runs = quad[0].len();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut phases = vec![0.0; n_runs];
+    let (mut num, mut den) = (0.0, 0.0);
+    for k in 0..n_runs {
+        let r: Vec<&[f64]> = quad.iter().map(|q| q[k].0.as_slice()).collect();
+        if quad.iter().any(|q| q[k].1 != quad[0][k].1) {
+            return None;
+        }
+        let n = r[0].len();
+        let a: Vec<f64> = (0..n).map(|i| 0.5 * (r[0][i] - r[2][i])).collect();
+        let b: Vec<f64> = (0..n).map(|i| 0.5 * (r[1][i] - r[3][i])).collect();
+        let c: Vec<f64> = (0..n)
+            .map(|i| 0.25 * (r[0][i] + r[1][i] + r[2][i] + r[3][i]))
+            .collect();
+        let (aa, ab, bb) = (dot(&a, &a), dot(&a, &b), dot(&b, &b));
+        let (ac, bc) = (dot(&a, &c), dot(&b, &c));
+        let det = aa * bb - ab * ab;
+        if det.is_nan() || det <= 1e-12 * (aa * bb).max(1e-300) {
+            continue; // the run does not respond to the effect (e.g. motor off)
+        }
+        let u = -(bb * ac - ab * bc) / det;
+        let w = -(aa * bc - ab * ac) / det;
+        let ph = w.atan2(u);
+        phases[k] = ph;
+        let (cs, sn) = (ph.cos(), ph.sin());
+        let d: Vec<f64> = (0..n).map(|i| cs * a[i] + sn * b[i]).collect();
+        num -= dot(&c, &d);
+        den += dot(&d, &d);
+    }
+    if den.is_nan() || den <= 0.0 {
+        return None;
+    }
+    let alpha = (num / den).clamp(0.0, 3.0);
+    if alpha.is_nan() || alpha <= 0.0 {
+        return None;
+    }
+    let spec = id.params()[0];
+    let main = id
+        .from_strength(alpha * id.strength_of(g))
+        .clamp(spec.lo, spec.hi);
+    Some((main, phases))
+}
+
 /// Signature channels of an effect as [`super::sensors::OUTPUTS`] indexes.
 fn own_channels(id: EffectId) -> Vec<usize> {
     id.signature()
@@ -398,6 +454,11 @@ struct Screen {
     alt: Vec<EffectValue>,
 }
 
+/// Prior σ of a periodic parameter (rad): negligible against any data term (a 1-rad move costs
+/// 5·10⁻⁵ in ½‖r‖²), it only keeps the normal equations regular where an angle has no
+/// sensitivity.
+const PERIODIC_PRIOR_SIGMA: f64 = 100.0;
+
 /// The parameter layout of a hypothesis (current effects + one new).
 struct Hyp {
     ids: Vec<EffectId>,
@@ -464,11 +525,24 @@ impl Hyp {
         }
         let spec = |p: &ParamSpec, v: f64| {
             let (c, hw) = p.theta_box();
-            CalSpec {
-                center: c,
-                bound: hw,
-                prior_sigma: hw,
-                start: p.to_theta(v.clamp(p.lo, p.hi)),
+            if p.periodic {
+                // An angle: every value equally likely. The σ only keeps the normal equations
+                // regular where the data do not see the angle (a vanishing effect).
+                CalSpec {
+                    center: c,
+                    bound: hw,
+                    prior_sigma: PERIODIC_PRIOR_SIGMA,
+                    start: p.wrap(v),
+                    periodic: true,
+                }
+            } else {
+                CalSpec {
+                    center: c,
+                    bound: hw,
+                    prior_sigma: hw,
+                    start: p.to_theta(v.clamp(p.lo, p.hi)),
+                    periodic: false,
+                }
             }
         };
         for id in &self.ids {
@@ -503,7 +577,7 @@ impl Hyp {
             let values: Vec<f64> = gs
                 .iter()
                 .enumerate()
-                .map(|(q, p)| p.from_theta(theta[k + q]))
+                .map(|(q, p)| p.wrap(p.from_theta(theta[k + q])))
                 .collect();
             k += gs.len();
             let rs = EffectValue::run_specs(*id);
@@ -514,7 +588,7 @@ impl Hyp {
                     .map(|run| {
                         rs.iter()
                             .enumerate()
-                            .map(|(q, p)| p.from_theta(theta[k + run * rs.len() + q]))
+                            .map(|(q, p)| p.wrap(p.from_theta(theta[k + run * rs.len() + q])))
                             .collect()
                     })
                     .collect()
@@ -733,22 +807,26 @@ pub(crate) fn test_effects(
                             Err(_) => continue,
                         }
                     } else {
-                        // Per-run phase: the best of four for each run.
+                        // Per-run phase: the best of four for each run, then the phases and
+                        // the strength of the quadrature fit through those four replays.
                         let phases = [0.0, 0.5, 1.0, -0.5].map(|f| f * core::f64::consts::PI);
                         let mut best_k: Vec<Option<(f64, f64, RunResid)>> = vec![None; n_runs];
+                        let mut quad: Vec<Option<Vec<RunResid>>> = Vec::with_capacity(4);
                         for ph in phases {
                             let ev = screen_value(id, g, n_runs, &vec![ph; n_runs]);
                             let mut m = model.clone();
                             m.effects.push(ev);
                             let Ok(r) = fitter.resid(&m) else {
+                                quad.push(None);
                                 continue;
                             };
-                            for (k, rk) in r.into_iter().enumerate() {
+                            for (k, rk) in r.iter().enumerate() {
                                 let e = super::signal::energy(&rk.0);
                                 if none_or(best_k[k].as_ref(), |b| e < b.0) {
-                                    best_k[k] = Some((e, ph, rk));
+                                    best_k[k] = Some((e, ph, rk.clone()));
                                 }
                             }
+                            quad.push(Some(r));
                         }
                         if best_k.iter().any(|b| b.is_none()) {
                             continue;
@@ -756,11 +834,27 @@ pub(crate) fn test_effects(
                         let best_k: Vec<(f64, f64, RunResid)> =
                             best_k.into_iter().flatten().collect();
                         let ph: Vec<f64> = best_k.iter().map(|x| x.1).collect();
-                        (
+                        let mut pick = (
                             screen_value(id, g, n_runs, &ph),
-                            best_k.into_iter().map(|x| x.2).collect(),
-                        )
+                            best_k.into_iter().map(|x| x.2).collect::<Vec<RunResid>>(),
+                        );
+                        let quad: Option<Vec<Vec<RunResid>>> = quad.into_iter().collect();
+                        if let Some((main, ph_q)) =
+                            quad.as_deref().and_then(|q| phase_quadrature(q, id, g))
+                        {
+                            let ev = screen_value(id, main, n_runs, &ph_q);
+                            let mut m = model.clone();
+                            m.effects.push(ev.clone());
+                            if let Ok(r) = fitter.resid(&m) {
+                                if sse(&r) < sse(&pick.1) {
+                                    pick = (ev, r);
+                                }
+                            }
+                        }
+                        pick
                     };
+                    // The strength actually screened (the quadrature may have moved it).
+                    let g = ev.values[0];
                     let e1 = sse(&r_g);
                     let score = (e0 - e1) / e0.max(1e-300);
                     if !ev.per_run.is_empty() {
@@ -1725,8 +1819,10 @@ fn loro(
         let mut th: Vec<f64> = res.theta.clone();
         for q in 0..np {
             let sp = &specs[q];
-            th[q] = (th[q] + dtheta[q])
-                .clamp(sp.center - 0.999 * sp.bound, sp.center + 0.999 * sp.bound);
+            th[q] += dtheta[q];
+            if !sp.periodic {
+                th[q] = th[q].clamp(sp.center - 0.999 * sp.bound, sp.center + 0.999 * sp.bound);
+            }
         }
         let m_k = hyp.unpack(nominal, &th);
         let Ok(after) = fitter.run_resid(k, &m_k) else {
@@ -2167,6 +2263,55 @@ mod tests {
         assert!(resolvable(&entry(Some(1.4))));
         // Effects without a delay are not concerned.
         assert!(resolvable(&entry(None)));
+    }
+
+    #[test]
+    fn the_phase_quadrature_recovers_each_runs_phase_and_the_common_strength() {
+        // Three runs, each r_k(φ, a) = c_k + (a/g)(cos φ A_k + sin φ B_k) with the truth at
+        // a = 2.5 g and phases 2.9, −1.0 and 0.4 rad: c_k = −(a/g)(cos φ_k A_k + sin φ_k B_k)
+        // plus a residual orthogonal to A_k and B_k. A fourth run does not respond (motor off).
+        let g = 1e-3;
+        let truth_a = 2.5;
+        let truth_ph: [f64; 3] = [2.9, -1.0, 0.4];
+        let n = 400;
+        let layout: Layout = vec![(0, n)];
+        let mut base: Vec<[Vec<f64>; 3]> = Vec::new();
+        for (k, ph) in truth_ph.iter().enumerate() {
+            let a: Vec<f64> = (0..n).map(|i| (0.05 * i as f64 + k as f64).sin()).collect();
+            let b: Vec<f64> = (0..n).map(|i| (0.031 * i as f64).cos() * 0.7).collect();
+            let c: Vec<f64> = (0..n)
+                .map(|i| -truth_a * (ph.cos() * a[i] + ph.sin() * b[i]) + 0.01 * (i % 3) as f64)
+                .collect();
+            base.push([a, b, c]);
+        }
+        let quad: Vec<Vec<RunResid>> = [0.0, 0.5, 1.0, -0.5]
+            .iter()
+            .map(|f| {
+                let phi: f64 = f * core::f64::consts::PI;
+                let mut runs: Vec<RunResid> = base
+                    .iter()
+                    .map(|[a, b, c]| {
+                        let v = (0..n)
+                            .map(|i| c[i] + phi.cos() * a[i] + phi.sin() * b[i])
+                            .collect();
+                        (v, layout.clone())
+                    })
+                    .collect();
+                runs.push((vec![0.3; n], layout.clone()));
+                runs
+            })
+            .collect();
+        let (main, ph) = phase_quadrature(&quad, EffectId::StaticEccentricity, g).unwrap();
+        // The orthogonal offset leaves the projections almost unchanged.
+        assert!((main / g - truth_a).abs() < 0.02, "{}", main / g);
+        for (p, t) in ph.iter().zip(truth_ph) {
+            assert!((p - t).abs() < 0.01, "{p} vs {t}");
+        }
+        assert_eq!(ph[3], 0.0);
+        // Replays with different layouts are not combined.
+        let mut bad = quad.clone();
+        bad[2][0].1 = vec![(0, n - 1)];
+        assert!(phase_quadrature(&bad, EffectId::StaticEccentricity, g).is_none());
     }
 
     #[test]
