@@ -83,8 +83,8 @@ pub struct ParamSpec {
     pub scale: Scale,
     /// One parameter per run (a nuisance, e.g. an unknown angular phase) instead of one per case.
     pub per_run: bool,
-    /// An angle, periodic over [lo, hi): the fit leaves it unbounded and without a prior (every
-    /// angle is equally likely) and reports it wrapped into the interval.
+    /// An angle, periodic over [lo, hi): the fit leaves it unbounded with a negligible prior
+    /// (every angle is equally likely) and reports it wrapped into the interval.
     pub periodic: bool,
 }
 

@@ -336,10 +336,10 @@ fn phase_quadrature(quad: &[Vec<RunResid>], id: EffectId, g: f64) -> Option<(f64
         let w = -(aa * bc - ab * ac) / det;
         let ph = w.atan2(u);
         phases[k] = ph;
+        // Along d = cos φ A + sin φ B: c·d and d·d from the dot products already taken.
         let (cs, sn) = (ph.cos(), ph.sin());
-        let d: Vec<f64> = (0..n).map(|i| cs * a[i] + sn * b[i]).collect();
-        num -= dot(&c, &d);
-        den += dot(&d, &d);
+        num -= cs * ac + sn * bc;
+        den += cs * cs * aa + 2.0 * cs * sn * ab + sn * sn * bb;
     }
     if den.is_nan() || den <= 0.0 {
         return None;
@@ -525,24 +525,19 @@ impl Hyp {
         }
         let spec = |p: &ParamSpec, v: f64| {
             let (c, hw) = p.theta_box();
-            if p.periodic {
-                // An angle: every value equally likely. The σ only keeps the normal equations
-                // regular where the data do not see the angle (a vanishing effect).
-                CalSpec {
-                    center: c,
-                    bound: hw,
-                    prior_sigma: PERIODIC_PRIOR_SIGMA,
-                    start: p.wrap(v),
-                    periodic: true,
-                }
+            // An angle: every value equally likely; its σ only keeps the normal equations
+            // regular where the data do not see it (a vanishing effect).
+            let (prior_sigma, start) = if p.periodic {
+                (PERIODIC_PRIOR_SIGMA, p.wrap(v))
             } else {
-                CalSpec {
-                    center: c,
-                    bound: hw,
-                    prior_sigma: hw,
-                    start: p.to_theta(v.clamp(p.lo, p.hi)),
-                    periodic: false,
-                }
+                (hw, p.to_theta(v.clamp(p.lo, p.hi)))
+            };
+            CalSpec {
+                center: c,
+                bound: hw,
+                prior_sigma,
+                start,
+                periodic: p.periodic,
             }
         };
         for id in &self.ids {
