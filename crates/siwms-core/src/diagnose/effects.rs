@@ -68,6 +68,26 @@ pub enum Scale {
     Linear,
 }
 
+/// Which ends of a parameter's physical range are extremes of the effect: a value no real
+/// vehicle is expected to reach, as opposed to the effect's absent or ideal limit (no lag, a
+/// sharp Coulomb friction, an ideal sensor).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Extreme {
+    /// Neither end (an angle, a shape parameter whose ends are both plausible).
+    Neither,
+    /// The upper bound (a 0.3 s brake lag, a 600 N strut friction).
+    Upper,
+    /// The lower bound (an 8-tooth tone ring, a 1 Hz accelerometer).
+    Lower,
+    /// Both bounds (a damper 5× stiffer or softer in rebound).
+    Both,
+}
+
+/// Share of a parameter's range (in its search scale) next to an extreme bound within which
+/// a fitted value counts as at that bound ([`ParamSpec::at_extreme`]).
+pub const EXTREME_MARGIN: f64 = 0.05;
+
 /// One parameter of an effect.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ParamSpec {
@@ -86,9 +106,37 @@ pub struct ParamSpec {
     /// An angle, periodic over [lo, hi): the fit leaves it unbounded with a negligible prior
     /// (every angle is equally likely) and reports it wrapped into the interval.
     pub periodic: bool,
+    /// The ends of the range that are extremes of the effect.
+    pub extreme: Extreme,
 }
 
 impl ParamSpec {
+    /// Whether `v` lies within [`EXTREME_MARGIN`] of the range (in the search scale) of an
+    /// extreme bound. A fit that runs there has stretched the effect's form to absorb a gap
+    /// it does not describe (an out-of-library progressive spring fitted as a 350–600 N strut
+    /// friction with 4–5 mm of pre-sliding, the ends of both ranges).
+    pub fn at_extreme(&self, v: f64) -> bool {
+        if self.periodic || !v.is_finite() || self.hi <= self.lo {
+            return false;
+        }
+        let u = match self.scale {
+            Scale::Log if self.lo > 0.0 && v > 0.0 => {
+                (v.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln())
+            }
+            Scale::Log => return false,
+            Scale::Linear => (v - self.lo) / (self.hi - self.lo),
+        };
+        let hi = matches!(self.extreme, Extreme::Upper | Extreme::Both);
+        let lo = matches!(self.extreme, Extreme::Lower | Extreme::Both);
+        (hi && u >= 1.0 - EXTREME_MARGIN) || (lo && u <= EXTREME_MARGIN)
+    }
+
+    /// The same spec with the given extremes.
+    const fn extremes(mut self, e: Extreme) -> Self {
+        self.extreme = e;
+        self
+    }
+
     /// θ of a physical value.
     pub fn to_theta(&self, p: f64) -> f64 {
         match self.scale {
@@ -158,6 +206,7 @@ const fn pspec(
         scale,
         per_run: false,
         periodic: false,
+        extreme: Extreme::Upper,
     }
 }
 
@@ -171,10 +220,11 @@ const P_SUSP_FRICTION: [ParamSpec; 2] = [
     pspec("f_c_n", "N", 2.0, 600.0, Scale::Log),
     pspec("presliding_m", "m", PRESLIDING_MIN_M, 5e-3, Scale::Log),
 ];
-const P_DAMPER_ASYMMETRY: [ParamSpec; 1] = [pspec("ratio", "-", 0.2, 5.0, Scale::Log)];
+const P_DAMPER_ASYMMETRY: [ParamSpec; 1] =
+    [pspec("ratio", "-", 0.2, 5.0, Scale::Log).extremes(Extreme::Both)];
 const P_BEARING_CLEARANCE: [ParamSpec; 2] = [
     pspec("clearance_m", "m", 2e-6, 1e-3, Scale::Log),
-    pspec("softness", "-", 0.02, 3.0, Scale::Log),
+    pspec("softness", "-", 0.02, 3.0, Scale::Log).extremes(Extreme::Neither),
 ];
 /// A phase per run (rad): the wheel's angle at t = 0 is unknown.
 const PHASE_PER_RUN: ParamSpec = ParamSpec {
@@ -185,6 +235,7 @@ const PHASE_PER_RUN: ParamSpec = ParamSpec {
     scale: Scale::Linear,
     per_run: true,
     periodic: true,
+    extreme: Extreme::Neither,
 };
 const P_STATIC_ECCENTRICITY: [ParamSpec; 2] = [
     pspec("m_e_kgm", "kg·m", 1e-5, 0.1, Scale::Log),
@@ -192,10 +243,11 @@ const P_STATIC_ECCENTRICITY: [ParamSpec; 2] = [
 ];
 const P_ROAD_ENVELOPING: [ParamSpec; 1] = [pspec("length_m", "m", 0.01, 0.6, Scale::Log)];
 const P_WHEEL_SPEED_QUANTIZATION: [ParamSpec; 2] = [
-    pspec("teeth", "-", 8.0, 240.0, Scale::Log),
+    pspec("teeth", "-", 8.0, 240.0, Scale::Log).extremes(Extreme::Lower),
     pspec("latency_s", "s", 0.0, 0.01, Scale::Linear),
 ];
-const P_ACCEL_LOWPASS: [ParamSpec; 1] = [pspec("fc_hz", "Hz", 1.0, 400.0, Scale::Log)];
+const P_ACCEL_LOWPASS: [ParamSpec; 1] =
+    [pspec("fc_hz", "Hz", 1.0, 400.0, Scale::Log).extremes(Extreme::Lower)];
 const P_UEMF: [ParamSpec; 2] = [
     pspec("k_u", "N/m per N·m", 10.0, 3e6, Scale::Log),
     PHASE_PER_RUN,
@@ -926,6 +978,31 @@ mod tests {
 
     fn state() -> [f64; N] {
         [0.0; N]
+    }
+
+    #[test]
+    fn an_extreme_is_the_far_end_of_a_range_never_its_absent_limit() {
+        let [f_c, d] = P_SUSP_FRICTION;
+        // Seed-2040 c010: 4.3 mm of pre-sliding is 97.5 % of the log range 10 µm–5 mm.
+        assert!(d.at_extreme(4.29e-3));
+        // The true frictions of seeds 2036–2040 fitted 10 µm–0.5 mm.
+        assert!(!d.at_extreme(5e-4));
+        // The sharp Coulomb limit is the ideal end, not an extreme.
+        assert!(!d.at_extreme(PRESLIDING_MIN_M));
+        assert!(f_c.at_extreme(599.0) && !f_c.at_extreme(346.0) && !f_c.at_extreme(2.0));
+        // A linear range: the last 5 % of a 40 ms dead time; no lag is the absent end.
+        let dead = P_BRAKE_LAG[1];
+        assert!(dead.at_extreme(0.039) && !dead.at_extreme(0.037) && !dead.at_extreme(0.0));
+        // Extremes at the lower end (a coarse tone ring, a slow accelerometer) and both ends.
+        let teeth = P_WHEEL_SPEED_QUANTIZATION[0];
+        assert!(teeth.at_extreme(8.03) && !teeth.at_extreme(240.0));
+        assert!(!P_ACCEL_LOWPASS[0].at_extreme(400.0) && P_ACCEL_LOWPASS[0].at_extreme(1.2));
+        let ratio = P_DAMPER_ASYMMETRY[0];
+        assert!(ratio.at_extreme(0.21) && ratio.at_extreme(4.8) && !ratio.at_extreme(1.5));
+        // Angles and shape parameters whose ends are both plausible never are.
+        assert!(!PHASE_PER_RUN.at_extreme(3.1) && !P_BEARING_CLEARANCE[1].at_extreme(3.0));
+        // Not a number is not an extreme (and not a panic).
+        assert!(!d.at_extreme(f64::NAN) && !d.at_extreme(-1.0));
     }
 
     #[test]

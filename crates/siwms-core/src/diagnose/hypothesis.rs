@@ -53,6 +53,13 @@ pub struct HypOptions {
     /// unchanged within the noise of the folds (−0.1 % on a strut-friction + enveloping pair)
     /// or improve them more than its own.
     pub heldout_tol: f64,
+    /// Smallest held-out shrink of the consistent path: below `min_heldout_shrink`, an
+    /// effect is still accepted when every fold it changes improves, on at least
+    /// `min_consistent_folds` folds, and the model with it leaves no significant cell in the
+    /// gap map ([`heldout_consistent`]).
+    pub min_consistent_shrink: f64,
+    /// Fewest active folds of the consistent path.
+    pub min_consistent_folds: usize,
     /// Bootstrap draws.
     pub bootstrap: usize,
     /// Trust-region iterations of each joint fit.
@@ -79,6 +86,8 @@ impl Default for HypOptions {
             min_delta_bic: 10.0,
             min_heldout_shrink: 0.15,
             heldout_tol: 0.02,
+            min_consistent_shrink: 0.05,
+            min_consistent_folds: 3,
             bootstrap: 399,
             fit_iters: 12,
             seed: 0xD1A6,
@@ -122,6 +131,101 @@ fn heldout_ok(e: &EffectEntry, h: &HypOptions, n_runs: usize) -> bool {
     let claim_own = own >= h.min_heldout_shrink && majority("folds_improved_own_robust");
     let claim_all = all >= h.min_heldout_shrink && majority("folds_improved_robust");
     (claim_own || claim_all) && own > -h.heldout_tol && all > -h.heldout_tol
+}
+
+/// The consistent path of the held-out acceptance, for effects near the noise: a shrink of at
+/// least `min_consistent_shrink` (own or all channels) with **every** fold the effect changes
+/// improved on those channels, on at least `min_consistent_folds` such folds, and no loss
+/// beyond `heldout_tol` on either set. A strut friction at 1.3× the noise (seeds 2036 c015 and
+/// 2039 c002) removed 7–9 % of all channels' held-out residual with every one of its 4–5 folds
+/// improved, ΔBIC 164–221 and p_Holm 0.02, and was refused by the 15 % of [`heldout_ok`]
+/// alone. A small shrink is the whole story only where nothing significant is left, so the
+/// caller asks, too, that the model with the effect leaves no significant cell in the gap map:
+/// an out-of-library force 100× the noise that a library effect absorbs by 6 % leaves most of
+/// its gap (seed-2037 c010, a brake-torque ripple: a brake lag by 6 %).
+fn heldout_consistent(e: &EffectEntry, h: &HypOptions) -> bool {
+    let own = e.evidence["heldout_shrink_robust"];
+    let all = e.evidence["heldout_shrink_all_channels_robust"];
+    let active = e.evidence.get("folds_active").map_or(0, |a| *a as usize);
+    if active < h.min_consistent_folds.max(1) {
+        return false;
+    }
+    let every = |k: &str| e.evidence[k] as usize >= active;
+    let claim_own = own >= h.min_consistent_shrink && every("folds_improved_own_robust");
+    let claim_all = all >= h.min_consistent_shrink && every("folds_improved_robust");
+    (claim_own || claim_all) && own > -h.heldout_tol && all > -h.heldout_tol
+}
+
+/// ΔBIC of a fit (residual `r1`, laid out as `r0`) over the current model (`r0`), with a
+/// variance of its own for every run × channel segment: Σ_g (n_g/infl)·ln(e0_g/e1_g) −
+/// k·ln(n_eff), e_g the segment's residual energy, infl the residuals' effective-sample-size
+/// inflation. The likelihood is the one the bootstrap's noise model assumes (an AR model per
+/// segment). A single pooled variance let the nominal model's braking residual drown an effect
+/// confined to one run and channel: a UEMF at 1.5× the noise on the one motor-on run of
+/// seed-2040 c005 removed 0.8 % of the pooled energy, 17 % of its own channels' held-out
+/// residual, and scored ΔBIC −29. Falls back to the pooled form where the layouts differ.
+fn delta_bic_grouped(r0: &[RunResid], r1: &[f64], infl: f64, k: f64, n_eff: f64) -> f64 {
+    let n1: usize = r0.iter().map(|(v, _)| v.len()).sum();
+    let penalty = k * n_eff.ln();
+    if n1 != r1.len() {
+        let e0 = sse(r0);
+        let e1 = super::signal::energy(r1);
+        return n_eff * (e0 / e1.max(1e-300)).ln() - penalty;
+    }
+    let mut at = 0usize;
+    let mut ll = 0.0;
+    for (v, layout) in r0 {
+        let mut i = 0usize;
+        for (_, n) in layout {
+            let e0 = super::signal::energy(&v[i..i + n]);
+            let e1 = super::signal::energy(&r1[at + i..at + i + n]);
+            if e0 > 0.0 && e1 > 0.0 {
+                ll += *n as f64 / infl * (e0 / e1).ln();
+            }
+            i += n;
+        }
+        at += v.len();
+    }
+    ll - penalty
+}
+
+/// The global parameters of the entry's effect fitted at an extreme of their physical range
+/// ([`ParamSpec::at_extreme`]), as `name = value (bound)`. Such an effect is not accepted: on
+/// seeds 2035–2040 no true effect that was accepted had a parameter within 10 % of an extreme
+/// (the strut frictions fitted 10 µm–0.5 mm of pre-sliding), while an out-of-library
+/// progressive spring 480× the noise was named a strut friction of 346 N with 4.3 mm
+/// (seed-2040 c010, 97.5 % of the log range) and, on seed 2038 c009, 599 N with 4.6 mm.
+fn at_extreme(e: &EffectEntry) -> Vec<String> {
+    let Some(id) = EffectId::parse(&e.id) else {
+        return vec![];
+    };
+    EffectValue::global_specs(id)
+        .iter()
+        .filter_map(|p| {
+            let v = *e.params.get(p.name)?;
+            p.at_extreme(v).then(|| {
+                let bound = if (v - p.lo).abs() < (v - p.hi).abs() {
+                    p.lo
+                } else {
+                    p.hi
+                };
+                format!("{} = {v:.4} {}, bound {bound} {}", p.name, p.unit, p.unit)
+            })
+        })
+        .collect()
+}
+
+/// The columns among `cols` that the data can see: a Jacobian column norm above 10⁻⁹ of the
+/// largest. A run's UEMF phase on a motor-off run changes no residual and is no free parameter
+/// of the fit, so it is not charged in the ΔBIC.
+fn identified_columns(j: &DMatrix<f64>, cols: &[usize]) -> usize {
+    let norms: Vec<f64> = cols
+        .iter()
+        .filter(|c| **c < j.ncols())
+        .map(|c| j.column(*c).norm())
+        .collect();
+    let top = norms.iter().copied().fold(0.0, f64::max);
+    norms.iter().filter(|n| **n > 1e-9 * top).count()
 }
 
 /// Whether the fitted effect is larger than what the sampling of the data can tell from
@@ -714,6 +818,7 @@ pub(crate) fn test_effects(
     let h = &opts.effects;
     let fitter = Fitter::new(case, opts, analysed, floors);
     let n_runs = case.runs.len();
+    let bands = super::bands(&case.config, analysed.first().map_or(1e-3, |a| a.series.dt));
     // The sample interval of the data (median over the runs' median intervals), s.
     let dt_sample = {
         let mut d: Vec<f64> = case.runs.iter().map(|r| super::median_dt(r.t())).collect();
@@ -1061,9 +1166,9 @@ pub(crate) fn test_effects(
                     }
                 }
                 let new_cols = hyp.columns_of(hyp.ids.len() - 1);
-                let k_new = new_cols.len() as f64;
-                let delta_bic = n_eff * (e0 / e1.max(1e-300)).ln() - k_new * n_eff.ln();
                 let j = &res.jacobian;
+                let k_new = identified_columns(j, &new_cols) as f64;
+                let delta_bic = delta_bic_grouped(&r0, &res.residual, infl, k_new, n_eff);
                 let mut row0 = vec![0usize; n_runs + 1];
                 for (k, l) in layouts.iter().enumerate() {
                     row0[k + 1] = row0[k] + l.iter().map(|x| x.1).sum::<usize>();
@@ -1253,15 +1358,41 @@ pub(crate) fn test_effects(
                 tested[i].0.evidence.insert("p_holm".into(), running);
                 holm_ok[i] = running <= h.alpha;
             }
-            let mut pass: Vec<usize> = (0..tested.len())
-                .filter(|i| {
-                    let e = &tested[*i].0;
-                    holm_ok[*i]
-                        && e.evidence["delta_bic"] >= h.min_delta_bic
-                        && heldout_ok(e, h, n_runs)
-                        && resolvable(e)
-                })
-                .collect();
+            let mut pass: Vec<usize> = Vec::new();
+            for i in 0..tested.len() {
+                let e = &tested[i].0;
+                if !(holm_ok[i] && e.evidence["delta_bic"] >= h.min_delta_bic && resolvable(e)) {
+                    continue;
+                }
+                let extreme = at_extreme(e);
+                if !extreme.is_empty() {
+                    let e = &mut tested[i].0;
+                    e.evidence.insert("at_extreme".into(), extreme.len() as f64);
+                    e.confounded_with.push(format!(
+                        "not named: fitted at the extreme of its physical range ({}), a form \
+                         stretched to absorb a gap it does not describe",
+                        extreme.join(", ")
+                    ));
+                    continue;
+                }
+                if heldout_ok(e, h, n_runs) {
+                    pass.push(i);
+                } else if heldout_consistent(e, h) {
+                    // The consistent path: the model with the effect must leave no
+                    // significant cell in the gap map.
+                    let left = super::gap_with(case, opts, &tested[i].1, floors, &bands)
+                        .map_or(usize::MAX, |(_, g)| {
+                            g.gap_map.iter().filter(|c| c.significant).count()
+                        });
+                    let e = &mut tested[i].0;
+                    e.evidence.insert("consistent_path".into(), 1.0);
+                    e.evidence
+                        .insert("gap_cells_left".into(), left.min(1 << 20) as f64);
+                    if left == 0 {
+                        pass.push(i);
+                    }
+                }
+            }
             pass.sort_by(|a, b| {
                 tested[*b].0.evidence["heldout_shrink_all_channels_robust"]
                     .total_cmp(&tested[*a].0.evidence["heldout_shrink_all_channels_robust"])
@@ -2217,6 +2348,129 @@ mod tests {
         assert!(heldout_ok(&entry(0.70, -0.01, 6.0, 5.0), &h, 6));
         // Neither reaches the threshold.
         assert!(!heldout_ok(&entry(0.14, 0.14, 6.0, 6.0), &h, 6));
+    }
+
+    #[test]
+    fn the_consistent_path_asks_every_active_fold_on_at_least_three() {
+        let h = HypOptions::default();
+        let entry = |own: f64, all: f64, f_own: f64, f_all: f64, active: f64| {
+            let mut evidence = BTreeMap::new();
+            evidence.insert("heldout_shrink_robust".to_string(), own);
+            evidence.insert("heldout_shrink_all_channels_robust".to_string(), all);
+            evidence.insert("folds_improved_own_robust".to_string(), f_own);
+            evidence.insert("folds_improved_robust".to_string(), f_all);
+            evidence.insert("folds_active".to_string(), active);
+            EffectEntry {
+                id: "susp_friction".into(),
+                params: BTreeMap::new(),
+                heldout_shrink: -1.0,
+                affected_channels: vec![],
+                evidence,
+                accepted: None,
+                step: Some(0),
+                confounded_with: vec![],
+                discriminate: None,
+            }
+        };
+        // Seed-2036 c015: 7 % own, 9 % all, 5 of 5 folds improved on both.
+        let c015 = entry(0.074, 0.086, 5.0, 5.0, 5.0);
+        assert!(!heldout_ok(&c015, &h, 5));
+        assert!(heldout_consistent(&c015, &h));
+        // One fold worse on both sets: refused.
+        assert!(!heldout_consistent(&entry(0.074, 0.086, 4.0, 4.0, 5.0), &h));
+        // Every fold, but the all-channel claim is the one that holds (own folds 3 of 4).
+        assert!(heldout_consistent(&entry(0.013, 0.073, 3.0, 4.0, 4.0), &h));
+        // Every fold of only two active ones (a UEMF on one motor-on run): not consistent.
+        assert!(!heldout_consistent(&entry(0.17, 0.04, 2.0, 2.0, 2.0), &h));
+        // Below the consistent shrink.
+        assert!(!heldout_consistent(&entry(0.04, 0.04, 6.0, 6.0, 6.0), &h));
+        // A loss beyond the tolerance on the other set.
+        assert!(!heldout_consistent(&entry(0.08, -0.03, 6.0, 6.0, 6.0), &h));
+    }
+
+    #[test]
+    fn the_grouped_bic_credits_an_effect_confined_to_one_segment_and_pools_a_uniform_one() {
+        // Two runs, each with two channel segments of 100 samples: unit energies per sample
+        // except run 1's second segment (the nominal mismatch: 100 per sample).
+        let seg = |e: f64| vec![e.sqrt(); 100];
+        let r0: Vec<RunResid> = vec![
+            ([seg(1.0), seg(1.0)].concat(), vec![(0, 100), (1, 100)]),
+            ([seg(1.0), seg(100.0)].concat(), vec![(0, 100), (1, 100)]),
+        ];
+        let (infl, n_eff) = (2.0, 200.0);
+        // A uniform 10 % drop of every segment: the grouped form is the pooled one.
+        let uniform: Vec<f64> = r0
+            .iter()
+            .flat_map(|(v, _)| v.iter().map(|x| x * 0.9f64.sqrt()))
+            .collect();
+        let pooled = n_eff * (1.0f64 / 0.9).ln() - 1.0 * n_eff.ln();
+        let grouped = delta_bic_grouped(&r0, &uniform, infl, 1.0, n_eff);
+        assert!((grouped - pooled).abs() < 1e-9, "{grouped} vs {pooled}");
+        // An effect halving run 0's first segment only: 0.5 % of the pooled energy (ΔBIC
+        // pooled ≈ 1 − 5.3 < 0), but the likelihood of its own segment, 50·ln 2 − 5.3.
+        let mut one: Vec<f64> = r0.iter().flat_map(|(v, _)| v.iter().copied()).collect();
+        for x in one.iter_mut().take(100) {
+            *x *= 0.5f64.sqrt();
+        }
+        let e0 = sse(&r0);
+        let pooled = n_eff * (e0 / (e0 - 50.0)).ln() - n_eff.ln();
+        assert!(pooled < 0.0);
+        let grouped = delta_bic_grouped(&r0, &one, infl, 1.0, n_eff);
+        let expect = 50.0 * 2.0f64.ln() - n_eff.ln();
+        assert!((grouped - expect).abs() < 1e-9, "{grouped} vs {expect}");
+        // A residual of another length falls back to the pooled form.
+        let short = vec![1.0; 10];
+        let e0 = sse(&r0);
+        let fallback = n_eff * (e0 / 10.0).ln() - n_eff.ln();
+        assert!((delta_bic_grouped(&r0, &short, infl, 1.0, n_eff) - fallback).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_effect_fitted_at_the_extreme_of_its_range_is_named_with_the_parameter() {
+        let entry = |id: &str, params: &[(&str, f64)]| EffectEntry {
+            id: id.into(),
+            params: params.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+            heldout_shrink: 0.2,
+            affected_channels: vec![],
+            evidence: BTreeMap::new(),
+            accepted: None,
+            step: Some(0),
+            confounded_with: vec![],
+            discriminate: None,
+        };
+        // Seed-2040 c010's strut friction (a progressive spring, out of the library).
+        let hit = at_extreme(&entry(
+            "susp_friction",
+            &[("f_c_n", 345.975), ("presliding_m", 4.292e-3)],
+        ));
+        assert_eq!(hit.len(), 1);
+        assert!(
+            hit[0].starts_with("presliding_m = 0.0043 m, bound 0.005"),
+            "{hit:?}"
+        );
+        // A true strut friction of seed 2040 (c012).
+        let ok = entry(
+            "susp_friction",
+            &[("f_c_n", 37.2), ("presliding_m", 1.2e-4)],
+        );
+        assert!(at_extreme(&ok).is_empty());
+        // Per-run phases are not looked at; an unknown id gives nothing.
+        let ecc = entry(
+            "static_eccentricity",
+            &[("m_e_kgm", 0.002), ("phase_rad.r0", 3.0)],
+        );
+        assert!(at_extreme(&ecc).is_empty());
+        assert!(at_extreme(&entry("no_such_effect", &[("x", 1.0)])).is_empty());
+    }
+
+    #[test]
+    fn a_column_the_data_cannot_see_is_not_a_free_parameter() {
+        // Columns: a global strength, a phase on a run it acts on, a phase on a motor-off run.
+        let j = DMatrix::from_row_slice(3, 3, &[1.0, 0.5, 0.0, 2.0, -0.5, 0.0, 0.0, 0.1, 0.0]);
+        assert_eq!(identified_columns(&j, &[0, 1, 2]), 2);
+        assert_eq!(identified_columns(&j, &[2]), 0);
+        // Out-of-range columns are ignored, not a panic.
+        assert_eq!(identified_columns(&j, &[0, 7]), 1);
     }
 
     #[test]

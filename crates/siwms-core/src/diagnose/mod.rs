@@ -1574,6 +1574,36 @@ struct Part2 {
     basin_moves: Vec<BasinMove>,
 }
 
+/// Every run replayed with `model` (calibration factors and effects) and the gap map of those
+/// replays.
+#[cfg(feature = "calibrate")]
+pub(crate) fn gap_with(
+    case: &Case,
+    opts: &DiagnoseOptions,
+    model: &hypothesis::Model,
+    floors: &BTreeMap<String, NoiseFloor>,
+    bands: &[Band],
+) -> Result<(Vec<Analysed>, GapOut)> {
+    let runs = map_runs(&case.runs, |run| {
+        let k = case
+            .runs
+            .iter()
+            .position(|r| core::ptr::eq(r, run))
+            .unwrap_or(0);
+        analyse_run_with(
+            case,
+            run,
+            k,
+            &model.factors,
+            &model.effects,
+            opts,
+            Some(floors),
+        )
+    })?;
+    let g = gap_of(case, &runs, opts, floors, bands);
+    Ok((runs, g))
+}
+
 /// Part 2 on the analysed nominal runs: the effect tests, then the gap of the model with the
 /// accepted effects (`gap_after`, the shrink of every significant cell of `gap_map`).
 #[cfg(feature = "calibrate")]
@@ -1597,15 +1627,7 @@ fn which_effect(
     let before = (p.gap_after.clone(), p.remaining.clone());
     let mut after_runs: Vec<Analysed> = vec![];
     if let Some(m) = &outcome.model {
-        let after = map_runs(&case.runs, |run| {
-            let k = case
-                .runs
-                .iter()
-                .position(|r| core::ptr::eq(r, run))
-                .unwrap_or(0);
-            analyse_run_with(case, run, k, &m.factors, &m.effects, opts, Some(floors))
-        })?;
-        let g = gap_of(case, &after, opts, floors, bands);
+        let (after, g) = gap_with(case, opts, m, floors, bands)?;
         p.remaining = g
             .gap_map
             .iter()
