@@ -165,9 +165,9 @@ fn heldout_consistent(e: &EffectEntry, h: &HypOptions) -> bool {
 /// seed-2040 c005 removed 0.8 % of the pooled energy, 17 % of its own channels' held-out
 /// residual, and scored ΔBIC −29. Falls back to the pooled form where the layouts differ.
 fn delta_bic_grouped(r0: &[RunResid], r1: &[f64], infl: f64, k: f64, n_eff: f64) -> f64 {
-    let n1: usize = r0.iter().map(|(v, _)| v.len()).sum();
+    let n0: usize = r0.iter().map(|(v, _)| v.len()).sum();
     let penalty = k * n_eff.ln();
-    if n1 != r1.len() {
+    if n0 != r1.len() {
         let e0 = sse(r0);
         let e1 = super::signal::energy(r1);
         return n_eff * (e0 / e1.max(1e-300)).ln() - penalty;
@@ -1379,16 +1379,16 @@ pub(crate) fn test_effects(
                     pass.push(i);
                 } else if heldout_consistent(e, h) {
                     // The consistent path: the model with the effect must leave no
-                    // significant cell in the gap map.
+                    // significant cell in the gap map (a replay that fails leaves it unproven).
                     let left = super::gap_with(case, opts, &tested[i].1, floors, &bands)
-                        .map_or(usize::MAX, |(_, g)| {
-                            g.gap_map.iter().filter(|c| c.significant).count()
-                        });
+                        .ok()
+                        .map(|(_, g)| g.gap_map.iter().filter(|c| c.significant).count());
                     let e = &mut tested[i].0;
                     e.evidence.insert("consistent_path".into(), 1.0);
-                    e.evidence
-                        .insert("gap_cells_left".into(), left.min(1 << 20) as f64);
-                    if left == 0 {
+                    if let Some(n) = left {
+                        e.evidence.insert("gap_cells_left".into(), n as f64);
+                    }
+                    if left == Some(0) {
                         pass.push(i);
                     }
                 }
@@ -2314,27 +2314,37 @@ mod tests {
         assert_eq!(huber_channels(&r, &[0]), sse_channels(&r, &[0]));
     }
 
+    /// A test entry of effect `id` with the given parameters and evidence. Its squared-error
+    /// shrink (−1) is reported, never used for a decision.
+    fn test_entry(id: &str, params: &[(&str, f64)], evidence: &[(&str, f64)]) -> EffectEntry {
+        let map = |kv: &[(&str, f64)]| kv.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        EffectEntry {
+            id: id.into(),
+            params: map(params),
+            heldout_shrink: -1.0,
+            affected_channels: vec![],
+            evidence: map(evidence),
+            accepted: None,
+            step: Some(0),
+            confounded_with: vec![],
+            discriminate: None,
+        }
+    }
+
     #[test]
     fn heldout_acceptance_takes_own_or_all_channels_with_their_fold_majority() {
         let h = HypOptions::default();
         let entry = |own: f64, all: f64, f_own: f64, f_all: f64| {
-            let mut evidence = BTreeMap::new();
-            evidence.insert("heldout_shrink_robust".to_string(), own);
-            evidence.insert("heldout_shrink_all_channels_robust".to_string(), all);
-            evidence.insert("folds_improved_own_robust".to_string(), f_own);
-            evidence.insert("folds_improved_robust".to_string(), f_all);
-            EffectEntry {
-                id: "damper_asymmetry".into(),
-                params: BTreeMap::new(),
-                // The squared-error shrink is reported, not used for the decision.
-                heldout_shrink: -1.0,
-                affected_channels: vec![],
-                evidence,
-                accepted: None,
-                step: Some(0),
-                confounded_with: vec![],
-                discriminate: None,
-            }
+            test_entry(
+                "damper_asymmetry",
+                &[],
+                &[
+                    ("heldout_shrink_robust", own),
+                    ("heldout_shrink_all_channels_robust", all),
+                    ("folds_improved_own_robust", f_own),
+                    ("folds_improved_robust", f_all),
+                ],
+            )
         };
         // Own channels: 41 % and 3 of 5 folds, all channels a little better on 2 of 5.
         assert!(heldout_ok(&entry(0.41, 0.10, 3.0, 2.0), &h, 5));
@@ -2354,23 +2364,17 @@ mod tests {
     fn the_consistent_path_asks_every_active_fold_on_at_least_three() {
         let h = HypOptions::default();
         let entry = |own: f64, all: f64, f_own: f64, f_all: f64, active: f64| {
-            let mut evidence = BTreeMap::new();
-            evidence.insert("heldout_shrink_robust".to_string(), own);
-            evidence.insert("heldout_shrink_all_channels_robust".to_string(), all);
-            evidence.insert("folds_improved_own_robust".to_string(), f_own);
-            evidence.insert("folds_improved_robust".to_string(), f_all);
-            evidence.insert("folds_active".to_string(), active);
-            EffectEntry {
-                id: "susp_friction".into(),
-                params: BTreeMap::new(),
-                heldout_shrink: -1.0,
-                affected_channels: vec![],
-                evidence,
-                accepted: None,
-                step: Some(0),
-                confounded_with: vec![],
-                discriminate: None,
-            }
+            test_entry(
+                "susp_friction",
+                &[],
+                &[
+                    ("heldout_shrink_robust", own),
+                    ("heldout_shrink_all_channels_robust", all),
+                    ("folds_improved_own_robust", f_own),
+                    ("folds_improved_robust", f_all),
+                    ("folds_active", active),
+                ],
+            )
         };
         // Seed-2036 c015: 7 % own, 9 % all, 5 of 5 folds improved on both.
         let c015 = entry(0.074, 0.086, 5.0, 5.0, 5.0);
@@ -2427,17 +2431,7 @@ mod tests {
 
     #[test]
     fn an_effect_fitted_at_the_extreme_of_its_range_is_named_with_the_parameter() {
-        let entry = |id: &str, params: &[(&str, f64)]| EffectEntry {
-            id: id.into(),
-            params: params.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-            heldout_shrink: 0.2,
-            affected_channels: vec![],
-            evidence: BTreeMap::new(),
-            accepted: None,
-            step: Some(0),
-            confounded_with: vec![],
-            discriminate: None,
-        };
+        let entry = |id: &str, params: &[(&str, f64)]| test_entry(id, params, &[]);
         // Seed-2040 c010's strut friction (a progressive spring, out of the library).
         let hit = at_extreme(&entry(
             "susp_friction",
@@ -2495,18 +2489,9 @@ mod tests {
 
     #[test]
     fn a_brake_lag_shorter_than_a_sample_is_not_resolvable() {
-        let entry = |r: Option<f64>| EffectEntry {
-            id: "brake_lag".into(),
-            params: BTreeMap::new(),
-            heldout_shrink: 0.2,
-            affected_channels: vec![],
-            evidence: r
-                .map(|r| BTreeMap::from([("delay_over_sample".to_string(), r)]))
-                .unwrap_or_default(),
-            accepted: None,
-            step: Some(0),
-            confounded_with: vec![],
-            discriminate: None,
+        let entry = |r: Option<f64>| match r {
+            Some(r) => test_entry("brake_lag", &[], &[("delay_over_sample", r)]),
+            None => test_entry("brake_lag", &[], &[]),
         };
         assert!(!resolvable(&entry(Some(0.7))));
         assert!(resolvable(&entry(Some(1.4))));
