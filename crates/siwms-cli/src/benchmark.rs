@@ -589,6 +589,7 @@ fn diagnosis(a: DiagnosisBenchArgs) -> Result<()> {
             "top3": score::top3(&truth, &outcome),
             "heldout_shrink": outcome.case_shrink,
             "first_effect_shrink": outcome.first_shrink,
+            "heldout_shrink_above_noise": outcome.case_shrink_above_noise,
             "oracle_shrink": outcome.oracle_shrink,
             "diagnosis_wall_s": dg.wall_s,
             "generation_wall_s": s.gen_wall_s,

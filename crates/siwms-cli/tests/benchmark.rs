@@ -209,6 +209,33 @@ fn a_case_shrinks_by_all_its_reported_effects_chained() {
     assert!((o.case_shrink.unwrap() - 0.8).abs() < 1e-12);
     let none = outcome_from_report(&report("none", &[], &[]), 1.0);
     assert_eq!(none.case_shrink, None);
+    assert_eq!(none.case_shrink_above_noise, None);
+}
+
+#[test]
+fn the_shrink_above_the_noise_chains_like_the_shrink_and_needs_every_step() {
+    // Steps removing 0.8 and 0.5 of the error above the floor: 1 − 0.2·0.5 = 0.9.
+    let mut r = report(
+        "effect",
+        &[("damper_asymmetry", 0.5), ("susp_friction", 0.3)],
+        &[],
+    );
+    for (e, x) in r["effects"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .zip([0.8, 0.5])
+    {
+        e["evidence"]["heldout_shrink_above_noise"] = json!(x);
+    }
+    let o = outcome_from_report(&r, 1.0);
+    assert!((o.case_shrink_above_noise.unwrap() - 0.9).abs() < 1e-12);
+    // A step near the noise floor reports none: the case has no value.
+    r["effects"][1]["evidence"]
+        .as_object_mut()
+        .unwrap()
+        .remove("heldout_shrink_above_noise");
+    assert_eq!(outcome_from_report(&r, 1.0).case_shrink_above_noise, None);
 }
 
 #[test]

@@ -64,6 +64,10 @@ pub struct Outcome {
     /// Held-out shrink of all accepted effects together, all channels: 1 − Π(1 − s_i) over
     /// the steps' `heldout_shrink_all_channels` (the quantity the oracle is scored on).
     pub combined_shrink: Option<f64>,
+    /// Share of the held-out error above the noise floor that the accepted effects remove,
+    /// chained like `case_shrink` over the steps' `evidence.heldout_shrink_above_noise`; None
+    /// when a step does not report it (its held-out error was below 1.5× the floor's energy).
+    pub case_shrink_above_noise: Option<f64>,
     /// Accepted effects followed by the other candidates ordered by evidence.
     pub ranking: Vec<String>,
     /// Diagnosis wall time, s.
@@ -100,6 +104,18 @@ pub fn outcome_from_report(report: &Value, wall_s: f64) -> Outcome {
             .filter_map(|e| num(e, "heldout_shrink"))
             .fold(1.0, |p, s| p * (1.0 - s))
     });
+    let case_shrink_above_noise = (!eff.is_empty())
+        .then(|| {
+            eff.iter()
+                .map(|e| {
+                    e.get("evidence")
+                        .and_then(|v| v.get("heldout_shrink_above_noise"))
+                        .and_then(Value::as_f64)
+                })
+                .try_fold(1.0, |p, s| s.map(|s| p * (1.0 - s)))
+                .map(|p| 1.0 - p)
+        })
+        .flatten();
     let combined_shrink = (!eff.is_empty()).then(|| {
         1.0 - eff
             .iter()
@@ -142,6 +158,7 @@ pub fn outcome_from_report(report: &Value, wall_s: f64) -> Outcome {
         first_shrink,
         case_shrink,
         combined_shrink,
+        case_shrink_above_noise,
         ranking,
         wall_s,
         oracle_shrink: None,
@@ -275,6 +292,11 @@ pub struct Summary {
     pub median_shrink: Option<f64>,
     /// Correctly identified cases that report a shrink.
     pub n_shrink: usize,
+    /// Median of `case_shrink_above_noise` over the correctly identified cases that report it
+    /// (no target: it says how much of the shortfall of `median_shrink` is measurement noise).
+    pub median_shrink_above_noise: Option<f64>,
+    /// Correctly identified cases that report a shrink above the noise floor.
+    pub n_shrink_above_noise: usize,
     /// Median of shrink / oracle shrink (None while the oracle is not available).
     pub median_shrink_over_oracle: Option<f64>,
     /// Cases with an oracle shrink.
@@ -314,6 +336,7 @@ pub fn score(cases: &[(Truth, Outcome)]) -> Summary {
     let (mut ool_u, mut ool_e, mut no) = (0, 0, 0);
     let mut confusion: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
     let mut shrinks = Vec::new();
+    let mut shrinks_above_noise = Vec::new();
     let mut ratios = Vec::new();
     let mut walls = Vec::new();
     let mut n_errors = 0;
@@ -364,6 +387,9 @@ pub fn score(cases: &[(Truth, Outcome)]) -> Summary {
                 if hit1 {
                     if let Some(s) = o.case_shrink {
                         shrinks.push(s);
+                    }
+                    if let Some(s) = o.case_shrink_above_noise {
+                        shrinks_above_noise.push(s);
                     }
                     if let (Some(c), Some(os)) =
                         (o.combined_shrink, o.oracle_shrink.filter(|x| *x > 0.0))
@@ -436,6 +462,8 @@ pub fn score(cases: &[(Truth, Outcome)]) -> Summary {
         ool_given_library_effect: Rate::of(ool_e, no),
         median_shrink,
         n_shrink: shrinks.len(),
+        median_shrink_above_noise: median(&shrinks_above_noise),
+        n_shrink_above_noise: shrinks_above_noise.len(),
         median_shrink_over_oracle,
         n_oracle: ratios.len(),
         wall_median_s,
@@ -503,6 +531,11 @@ pub fn table(s: &Summary) -> String {
         s.n_shrink,
         opt(s.median_shrink, 3),
         v("median_heldout_shrink")
+    ));
+    out.push_str(&format!(
+        "| median held-out shrink of the error above the noise floor (correct top-1, chained, n = {}) | {} | (none) | - |\n",
+        s.n_shrink_above_noise,
+        opt(s.median_shrink_above_noise, 3),
     ));
     out.push_str(&format!(
         "| median shrink / oracle shrink (n = {}) | {} | >= 0.90 | {} |\n",

@@ -220,8 +220,17 @@ const P_SUSP_FRICTION: [ParamSpec; 2] = [
     pspec("f_c_n", "N", 2.0, 600.0, Scale::Log),
     pspec("presliding_m", "m", PRESLIDING_MIN_M, 5e-3, Scale::Log),
 ];
-const P_DAMPER_ASYMMETRY: [ParamSpec; 1] =
-    [pspec("ratio", "-", 0.2, 5.0, Scale::Log).extremes(Extreme::Both)];
+const P_DAMPER_ASYMMETRY: [ParamSpec; 3] = [
+    pspec("ratio", "-", 0.2, 5.0, Scale::Log).extremes(Extreme::Both),
+    // Beyond a knee v_k the force carries a Coulomb-like part (1 − s)·c·v_k: a low knee would
+    // stand in for a strut friction (a pair's friction fitted behind a 0.14 m/s knee came out
+    // at 6 N against the truth's 76 N, seed-2040 c007). From 0.15 m/s the knee acts where the
+    // strut slides fast, not where a friction sticks, and a fit that runs to that bound is
+    // taken for such an absorption.
+    pspec("v_knee_mps", "m/s", 0.15, 2.0, Scale::Log).extremes(Extreme::Lower),
+    // 1 is no knee (the effect's absent limit); both ends are dampers no valve makes.
+    pspec("slope_beyond_knee", "-", 0.2, 1.5, Scale::Linear).extremes(Extreme::Both),
+];
 const P_BEARING_CLEARANCE: [ParamSpec; 2] = [
     pspec("clearance_m", "m", 2e-6, 1e-3, Scale::Log),
     pspec("softness", "-", 0.02, 3.0, Scale::Log).extremes(Extreme::Neither),
@@ -362,16 +371,22 @@ impl EffectId {
             StaticEccentricity => &[0.0],
             BearingClearance => &[1.0],
             WheelSpeedQuantization => &[0.001],
+            // Screened without a knee (slope 1: v_knee then does not matter).
+            DamperAsymmetry => &[DAMPER_KNEE_START_MPS, 1.0],
             _ => &[],
         }
     }
 
-    /// Further starts of the second parameter in the joint fit (a shape parameter whose cost
-    /// valley Gauss–Newton does not cross): the strut friction's pre-sliding length, from a
-    /// sharp (30 µm) and a compliant (3 mm) end besides the screened 0.5 mm.
-    pub fn shape_starts(self) -> &'static [f64] {
+    /// Further starts of a shape parameter in the joint fit, as (index in
+    /// [`EffectId::params`], value): a parameter whose cost valley Gauss–Newton does not cross
+    /// from the screened start. The strut friction's pre-sliding length from a sharp (30 µm)
+    /// and a compliant (3 mm) end besides the screened 0.5 mm; the damper from a digressive
+    /// valve (slope ½ beyond the knee) besides the screened knee-less one, where the knee
+    /// velocity has no gradient.
+    pub fn shape_starts(self) -> &'static [(usize, f64)] {
         match self {
-            SuspFriction => &[3e-5, 3e-3],
+            SuspFriction => &[(1, 3e-5), (1, 3e-3)],
+            DamperAsymmetry => &[(2, 0.5)],
             _ => &[],
         }
     }
@@ -489,7 +504,7 @@ impl EffectId {
         match self {
             BrakeLag => "first-order lag τ and dead time d between T_brake_cmd and the applied caliper torque",
             SuspFriction => "Dahl friction in parallel with the strut: normalised bristle ṡ = (v − |v| s)/d, force F_c·s (a spring of stiffness F_c/d while it sticks, F_c·sign(v) when it slides)",
-            DamperAsymmetry => "bilinear damper: c_rebound/c_compression = ratio, mean c_sus",
+            DamperAsymmetry => "bilinear damper, c_rebound/c_compression = ratio with mean c_sus, whose force grows with slope_beyond_knee of its low-speed slope beyond a smooth knee at v_knee (a digressive valve below 1)",
             BearingClearance => "radial contact with clearance c: spring k_bear·δ_0/(δ_0 − c) on max(|δ| − c, 0), keeping the static load at the nominal deflection δ_0",
             StaticEccentricity => "rotating force m_e·ω² at the wheel angle + a per-run phase",
             RoadEnveloping => "zero-phase exponential smoothing of the measured road over a length ℓ",
@@ -523,17 +538,23 @@ impl EffectValue {
         id.params().iter().copied().filter(|p| p.per_run).collect()
     }
 
-    /// A parameter by name for run `run` (per-run ones from that run, 0 when absent).
-    pub fn get(&self, name: &str, run: usize) -> f64 {
+    /// A parameter by name for run `run` (per-run ones from that run), `default` when the
+    /// value is absent (a value built with fewer parameters than the spec lists).
+    pub fn get_or(&self, name: &str, run: usize, default: f64) -> f64 {
         let g = Self::global_specs(self.id);
         if let Some(k) = g.iter().position(|p| p.name == name) {
-            return self.values.get(k).copied().unwrap_or(0.0);
+            return self.values.get(k).copied().unwrap_or(default);
         }
         let r = Self::run_specs(self.id);
         r.iter()
             .position(|p| p.name == name)
             .and_then(|k| self.per_run.get(run).and_then(|v| v.get(k)).copied())
-            .unwrap_or(0.0)
+            .unwrap_or(default)
+    }
+
+    /// A parameter by name for run `run` (per-run ones from that run, 0 when absent).
+    pub fn get(&self, name: &str, run: usize) -> f64 {
+        self.get_or(name, run, 0.0)
     }
 }
 
@@ -542,8 +563,8 @@ impl EffectValue {
 pub struct PlantAddons {
     /// Dahl strut friction.
     pub friction: Option<DahlFriction>,
-    /// Damper (compression, rebound) coefficients replacing c_sus, N·s/m.
-    pub asym: Option<(f64, f64)>,
+    /// Damper replacing c_sus·v.
+    pub asym: Option<DamperForm>,
     /// Bearing contact with clearance.
     pub clearance: Option<BearingContact>,
     /// Imbalance m·e (kg·m) and phase (rad).
@@ -557,6 +578,54 @@ pub struct PlantAddons {
 
 /// Width of the velocity smoothing of the damper asymmetry, m/s.
 pub const V_SMOOTH: f64 = 0.005;
+
+/// Knee velocity the damper's fit starts from, m/s (with the slope beyond it at 1, i.e.
+/// without a knee): within the strut velocities of a rough road at speed.
+pub const DAMPER_KNEE_START_MPS: f64 = 0.3;
+
+/// The library's damper: compression and rebound coefficients (blended over [`V_SMOOTH`])
+/// acting on a velocity function with a smooth knee,
+/// F = c(v) · sign(v) [s |v| + (1 − s) v_k h(|v|/v_k)],  h(x) = x / (1 + x⁴)^¼,
+/// so the force has the slope c up to about v_k and s·c beyond it (s < 1 digressive, the
+/// blow-off valve of a real damper; s = 1 the plain bilinear damper, where v_k drops out).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DamperForm {
+    /// Compression coefficient (v > 0, z_susp growing), N·s/m.
+    pub c_comp: f64,
+    /// Rebound coefficient, N·s/m.
+    pub c_reb: f64,
+    /// Knee velocity v_k, m/s.
+    pub v_knee: f64,
+    /// Slope beyond the knee over the slope below it, s (-).
+    pub slope: f64,
+}
+
+impl DamperForm {
+    /// The damper of ratio c_reb/c_comp = `ratio` with mean coefficient `c_sus` (N·s/m), knee
+    /// `v_knee` (m/s) and slope `slope` beyond it.
+    pub fn new(c_sus: f64, ratio: f64, v_knee: f64, slope: f64) -> Self {
+        let r = ratio.max(1e-3);
+        let c_comp = 2.0 * c_sus / (1.0 + r);
+        Self {
+            c_comp,
+            c_reb: r * c_comp,
+            v_knee: v_knee.max(1e-6),
+            slope,
+        }
+    }
+
+    /// Damper force, N, at the strut velocity `v` (m/s, compression positive).
+    #[inline]
+    pub fn force(&self, v: f64) -> f64 {
+        let w = 0.5 * (1.0 + math::tanh(v / V_SMOOTH));
+        let c = self.c_comp * w + self.c_reb * (1.0 - w);
+        let x = v / self.v_knee;
+        let x2 = x * x;
+        // h(x) = x / (1 + x⁴)^¼, odd, slope 1 at 0, → sign(x) for |x| ≫ 1.
+        let h = x / (1.0 + x2 * x2).sqrt().sqrt();
+        c * (self.slope * v + (1.0 - self.slope) * self.v_knee * h)
+    }
+}
 
 /// Smallest pre-sliding displacement of the library's strut friction, m: at 10 µm the form is
 /// the sharp Coulomb limit for any strut motion the replay resolves.
@@ -717,9 +786,12 @@ impl PlantAddons {
                     })
                 }
                 DamperAsymmetry => {
-                    let r = e.get("ratio", run).max(1e-3);
-                    let c_comp = 2.0 * c_sus / (1.0 + r);
-                    a.asym = Some((c_comp, r * c_comp));
+                    a.asym = Some(DamperForm::new(
+                        c_sus,
+                        e.get("ratio", run),
+                        e.get_or("v_knee_mps", run, DAMPER_KNEE_START_MPS),
+                        e.get_or("slope_beyond_knee", run, 1.0),
+                    ))
                 }
                 BearingClearance => {
                     a.clearance = Some(BearingContact::new(
@@ -784,11 +856,9 @@ impl PlantAddons {
         if let Some(fr) = self.friction {
             f.f_sus += fr.force(z_b);
         }
-        if let Some((c_comp, c_reb)) = self.asym {
-            // Compression: v_rel > 0 (z_susp grows).
-            let s = 0.5 * (1.0 + math::tanh(v_rel / V_SMOOTH));
-            let c = c_comp * s + c_reb * (1.0 - s);
-            f.f_sus += (c - self.c_sus) * v_rel;
+        if let Some(d) = &self.asym {
+            // Replaces the nominal c_sus·v (compression: v_rel > 0, z_susp grows).
+            f.f_sus += d.force(v_rel) - self.c_sus * v_rel;
         }
         let dz = y[idx::Z_MR] - y[idx::Z_MS];
         let dx = y[idx::X_MR] - y[idx::X_MS];
@@ -1173,6 +1243,53 @@ mod tests {
         let reb = c * -v + a.forces(&y, 0.0, 0.0).f_sus;
         assert!((reb.abs() / comp - 3.0).abs() < 1e-6, "{comp} {reb}");
         assert!((0.5 * (comp + reb.abs()) / v - c).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_damper_knee_bends_the_force_to_its_slope_and_vanishes_at_slope_one() {
+        let c = 1800.0;
+        // Slope 1: the bilinear damper, whatever the knee (away from the ±5 mm/s blend).
+        let plain = DamperForm::new(c, 2.0, 0.25, 1.0);
+        let other_knee = DamperForm::new(c, 2.0, 1.5, 1.0);
+        for v in [-0.8, -0.1, 0.05, 0.3, 1.2] {
+            assert_eq!(plain.force(v), other_knee.force(v));
+            let cv = if v > 0.0 { plain.c_comp } else { plain.c_reb };
+            assert!((plain.force(v) - cv * v).abs() < 1e-6 * c, "{v}");
+        }
+        // A symmetric digressive damper: odd, slope c well below the knee, s·c well above it,
+        // and the force at large |v| offset by (1 − s)·c·v_k, the low-speed line it left.
+        let (vk, s) = (0.25, 0.5);
+        let d = DamperForm::new(c, 1.0, vk, s);
+        let slope = |v: f64| (d.force(v + 1e-6) - d.force(v - 1e-6)) / 2e-6;
+        assert!(
+            (slope(0.02 * vk) / c - 1.0).abs() < 1e-3,
+            "{}",
+            slope(0.02 * vk)
+        );
+        assert!((slope(20.0 * vk) / (s * c) - 1.0).abs() < 1e-3);
+        let v = 20.0 * vk;
+        assert!((d.force(v) / (c * (s * v + (1.0 - s) * vk)) - 1.0).abs() < 1e-4);
+        for v in [0.01, 0.1, 0.25, 0.6, 2.0] {
+            assert!((d.force(-v) + d.force(v)).abs() < 1e-9 * c);
+        }
+        // Monotone: a valve never lets the force fall as the strut speeds up.
+        let mut last = f64::NEG_INFINITY;
+        for i in -400..=400 {
+            let f = d.force(f64::from(i) * 0.005);
+            assert!(f > last);
+            last = f;
+        }
+        // Through the parameters: a value with the knee's parameters reaches the plant.
+        let e = EffectValue {
+            id: DamperAsymmetry,
+            values: vec![1.0, vk, s],
+            per_run: vec![],
+        };
+        let a = PlantAddons::of(&[e], 0, c, 2e7, 1e-4, 0.8e-3);
+        let mut y = state();
+        y[idx::Z_MS + idx::VEL] = 1.0;
+        let f = c + a.forces(&y, 0.0, 0.0).f_sus;
+        assert!((f - d.force(1.0)).abs() < 1e-9 * c, "{f}");
     }
 
     #[test]

@@ -1112,12 +1112,13 @@ pub(crate) fn test_effects(
                         }
                     }
                 }
-                // Effects with a shape parameter (the strut friction's pre-sliding length) are also
-                // fitted from the other ends of that parameter's range, at the fitted main value:
-                // Gauss–Newton does not cross the flat valley between a compliant and a sharp
-                // friction, and the screening only varies the main parameter.
+                // Effects with a shape parameter (the strut friction's pre-sliding length, the
+                // damper's slope beyond its knee) are also fitted from other values of it, at the
+                // fitted main value: Gauss–Newton does not cross the flat valley between a
+                // compliant and a sharp friction, and the screening only varies the main
+                // parameter.
                 if grid.is_none() {
-                    for &v in s.id.shape_starts() {
+                    for &(q, v) in s.id.shape_starts() {
                         let Some(best) = fit.as_ref() else {
                             break;
                         };
@@ -1126,7 +1127,9 @@ pub(crate) fn test_effects(
                         if let Some(e) = m.effects.iter().find(|e| e.id == s.id) {
                             ev.values[0] = e.values[0];
                         }
-                        ev.values[1] = v;
+                        if let Some(x) = ev.values.get_mut(q) {
+                            *x = v;
+                        }
                         let mut st = model.clone();
                         st.effects.push(ev);
                         let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
@@ -1295,6 +1298,19 @@ pub(crate) fn test_effects(
                             format!("heldout_change_share.{}", OUTPUTS[c]),
                             change / before,
                         );
+                    }
+                }
+                // The same channels as `heldout_shrink`: the visible ones, else the signature's.
+                let noise_chs = if affected_now.is_empty() {
+                    &affected
+                } else {
+                    &affected_now
+                };
+                if let Some(an) = lo.above_noise(noise_chs, &fitter.noise_w) {
+                    evidence.insert("heldout_noise_ratio_before".into(), an.ratio_before);
+                    evidence.insert("heldout_noise_ratio_after".into(), an.ratio_after);
+                    if let Some(x) = an.shrink() {
+                        evidence.insert("heldout_shrink_above_noise".into(), x);
                     }
                 }
                 evidence.insert("extrapolation_shrink".into(), lo.extrap);
@@ -1677,6 +1693,36 @@ struct Loro {
     chan: [[f64; 3]; 7],
     /// Per output channel: samples summed in `chan`.
     chan_n: [usize; 7],
+    /// Per output channel: held-out samples actually scored (those of `chan_n` outside the
+    /// zeroed rows of a fold of blocks), the count the noise floor's energy scales with.
+    chan_scored: [usize; 7],
+}
+
+/// The held-out squared error against the noise floor on a set of channels: no model can
+/// remove the measurement noise, so the error a model can still explain is the part above it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct AboveNoise {
+    /// Held-out squared error before the effect / the noise floor's energy on the same samples.
+    ratio_before: f64,
+    /// The same after the effect (1 = the held-out error is at the noise floor).
+    ratio_after: f64,
+}
+
+/// Smallest [`AboveNoise::ratio_before`] for which the shrink above the noise is reported: below
+/// it the error above the floor is under half the noise's energy, comparable with the error of
+/// the floor itself (a declared rms off by 20 % moves the floor's energy by 40 %), and a ratio
+/// of two small differences says nothing.
+const MIN_RATIO_FOR_SHRINK_ABOVE_NOISE: f64 = 1.5;
+
+impl AboveNoise {
+    /// Share of the held-out error above the noise floor that the effect removes,
+    /// (before − after)/(before − noise); None when the error before is below
+    /// [`MIN_RATIO_FOR_SHRINK_ABOVE_NOISE`] times the floor's energy. Above 1 when the error after falls
+    /// below the declared floor (a floor set too high, or a sensor filtering its noise).
+    fn shrink(&self) -> Option<f64> {
+        (self.ratio_before >= MIN_RATIO_FOR_SHRINK_ABOVE_NOISE)
+            .then(|| (self.ratio_before - self.ratio_after) / (self.ratio_before - 1.0))
+    }
 }
 
 impl Loro {
@@ -1712,12 +1758,17 @@ impl Loro {
         for (c, n) in &before.1 {
             let (vb, va) = (&before.0[i..i + n], &after.0[i..i + n]);
             let s = &mut self.chan[*c];
+            let mut scored = 0usize;
             for (b, a) in vb.iter().zip(va) {
                 s[0] += b * b;
                 s[1] += a * a;
                 s[2] += (a - b) * (a - b);
+                // A fold of blocks zeroes the other fold's rows in both; a replayed residual
+                // is never exactly 0.
+                scored += usize::from(*b != 0.0 || *a != 0.0);
             }
             self.chan_n[*c] += n;
+            self.chan_scored[*c] += scored;
             i += n;
         }
         (b_all, a_all)
@@ -1756,6 +1807,21 @@ impl Loro {
         } else {
             (self.shrink_on(&vis), vis)
         }
+    }
+
+    /// The held-out error against the noise floor (`noise_w`, whitened) on the channels
+    /// `chs`; None when no channel there has a known floor.
+    fn above_noise(&self, chs: &[usize], noise_w: &[f64; 7]) -> Option<AboveNoise> {
+        let (mut b, mut a, mut n) = (0.0, 0.0, 0.0);
+        for &c in chs {
+            b += self.chan[c][0];
+            a += self.chan[c][1];
+            n += self.chan_scored[c] as f64 * noise_w[c] * noise_w[c];
+        }
+        (n > 0.0 && n.is_finite()).then(|| AboveNoise {
+            ratio_before: b / n,
+            ratio_after: a / n,
+        })
     }
 
     fn shrink_own(&self) -> f64 {
@@ -2253,6 +2319,48 @@ mod grid_tests {
         // The best grid point on all rows.
         let v = g.best_value(1);
         assert_eq!((v.values[0], v.per_run[0][0]), (1e4, 0.0));
+    }
+
+    #[test]
+    fn the_error_above_the_noise_floor_counts_only_the_scored_samples() {
+        // Channel 0 with a floor of 0.5 (whitened): a whole-run fold of 4 samples and a fold
+        // of blocks that zeroes 2 of its 4 rows. Before: 1.5 on every scored sample (9× the
+        // floor's energy); after: 0.5, at the floor.
+        let layout: Layout = vec![(0, 4)];
+        let mut lo = Loro::default();
+        lo.add_fold(
+            &(vec![1.5; 4], layout.clone()),
+            &(vec![0.5; 4], layout.clone()),
+            &[0],
+        );
+        lo.add_fold(
+            &(vec![1.5, 0.0, 1.5, 0.0], layout.clone()),
+            &(vec![0.5, 0.0, 0.5, 0.0], layout),
+            &[0],
+        );
+        assert_eq!((lo.chan_n[0], lo.chan_scored[0]), (8, 6));
+        let mut w = [0.0; 7];
+        w[0] = 0.5;
+        let an = lo.above_noise(&[0], &w).unwrap();
+        assert!((an.ratio_before - 9.0).abs() < 1e-12, "{an:?}");
+        assert!((an.ratio_after - 1.0).abs() < 1e-12, "{an:?}");
+        // All of the error above the floor is gone, though the raw shrink is 1 − 1/9.
+        assert!((an.shrink().unwrap() - 1.0).abs() < 1e-12);
+        assert!((lo.shrink_on(&[0]) - 8.0 / 9.0).abs() < 1e-12);
+        // Half of it left: (9 − 5)/(9 − 1).
+        let half = AboveNoise {
+            ratio_before: 9.0,
+            ratio_after: 5.0,
+        };
+        assert!((half.shrink().unwrap() - 0.5).abs() < 1e-12);
+        // An error below 1.5× the floor is noise-dominated: no shrink above it is reported.
+        let near = AboveNoise {
+            ratio_before: 1.4,
+            ratio_after: 1.2,
+        };
+        assert_eq!(near.shrink(), None);
+        // No channel with a known floor: nothing to compare with.
+        assert_eq!(lo.above_noise(&[1], &w), None);
     }
 
     #[test]

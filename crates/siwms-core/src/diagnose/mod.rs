@@ -1943,6 +1943,25 @@ pub fn oracle(
     Ok(out.accepted)
 }
 
+/// The held-out error against the noise floor of an effect entry, for report.md: "; held-out
+/// error 9.0× → 1.1× the noise floor's energy (99 % of the error above it removed)".
+fn noise_note(c: &EffectEntry) -> String {
+    let ev = |k: &str| c.evidence.get(k).copied();
+    match (
+        ev("heldout_noise_ratio_before"),
+        ev("heldout_noise_ratio_after"),
+    ) {
+        (Some(b), Some(a)) => format!(
+            "; held-out error {b:.1}× → {a:.1}× the noise floor's energy{}",
+            ev("heldout_shrink_above_noise").map_or(String::new(), |x| format!(
+                " ({:.0} % of the error above it removed)",
+                100.0 * x
+            ))
+        ),
+        _ => String::new(),
+    }
+}
+
 /// The readable report.
 pub fn markdown(r: &Report) -> String {
     use core::fmt::Write;
@@ -2057,9 +2076,10 @@ pub fn markdown(r: &Report) -> String {
         for c in r.effects.iter().filter(|c| !c.affected_channels.is_empty()) {
             let _ = writeln!(
                 s,
-                "- `{}`: held-out shrink on {} (the channels it changes by at least their noise)",
+                "- `{}`: held-out shrink on {} (the channels it changes by at least their noise){}",
                 c.id,
-                c.affected_channels.join(", ")
+                c.affected_channels.join(", "),
+                noise_note(c)
             );
         }
         for c in r
