@@ -80,6 +80,11 @@ fn num(v: &Value, k: &str) -> Option<f64> {
     v.get(k).and_then(Value::as_f64)
 }
 
+/// A number of an effect entry's `evidence`.
+fn evidence_num(e: &Value, k: &str) -> Option<f64> {
+    e.get("evidence").and_then(|v| num(v, k))
+}
+
 /// Reads the scoring-relevant part of a `report.json` (contract keys only).
 pub fn outcome_from_report(report: &Value, wall_s: f64) -> Outcome {
     let status = report
@@ -104,27 +109,18 @@ pub fn outcome_from_report(report: &Value, wall_s: f64) -> Outcome {
             .filter_map(|e| num(e, "heldout_shrink"))
             .fold(1.0, |p, s| p * (1.0 - s))
     });
-    let case_shrink_above_noise = (!eff.is_empty())
-        .then(|| {
-            eff.iter()
-                .map(|e| {
-                    e.get("evidence")
-                        .and_then(|v| v.get("heldout_shrink_above_noise"))
-                        .and_then(Value::as_f64)
-                })
-                .try_fold(1.0, |p, s| s.map(|s| p * (1.0 - s)))
-                .map(|p| 1.0 - p)
-        })
-        .flatten();
+    let case_shrink_above_noise = if eff.is_empty() {
+        None
+    } else {
+        eff.iter()
+            .map(|e| evidence_num(e, "heldout_shrink_above_noise"))
+            .try_fold(1.0, |p, s| s.map(|s| p * (1.0 - s)))
+            .map(|p| 1.0 - p)
+    };
     let combined_shrink = (!eff.is_empty()).then(|| {
         1.0 - eff
             .iter()
-            .map(|e| {
-                e.get("evidence")
-                    .and_then(|v| v.get("heldout_shrink_all_channels"))
-                    .and_then(Value::as_f64)
-                    .unwrap_or(0.0)
-            })
+            .map(|e| evidence_num(e, "heldout_shrink_all_channels").unwrap_or(0.0))
             .fold(1.0, |p, s| p * (1.0 - s))
     });
     let mut cands: Vec<Value> = entries("candidates")
@@ -133,10 +129,9 @@ pub fn outcome_from_report(report: &Value, wall_s: f64) -> Outcome {
         .collect();
     // Evidence: larger delta_bic first, then smaller p_value; missing evidence last.
     let key = |c: &Value| {
-        let ev = c.get("evidence").cloned().unwrap_or(Value::Null);
         (
-            num(&ev, "delta_bic").unwrap_or(f64::NEG_INFINITY),
-            num(&ev, "p_value").unwrap_or(f64::INFINITY),
+            evidence_num(c, "delta_bic").unwrap_or(f64::NEG_INFINITY),
+            evidence_num(c, "p_value").unwrap_or(f64::INFINITY),
         )
     };
     cands.sort_by(|a, b| {
