@@ -558,6 +558,19 @@ struct Screen {
     alt: Vec<EffectValue>,
 }
 
+/// Smallest relative move of a calibrated nominal parameter off its prior (the case's value)
+/// for which the joint fits are also started from the prior.
+const PRIOR_RESTART_MOVE: f64 = 0.03;
+
+/// Whether the current model has a calibrated nominal parameter (of `calibrate`) more than
+/// [`PRIOR_RESTART_MOVE`] off its prior value.
+fn moved_off_prior(model: &Model, calibrate: &[CalParam]) -> bool {
+    model
+        .factors
+        .iter()
+        .any(|(p, f)| calibrate.contains(p) && (f - 1.0).abs() > PRIOR_RESTART_MOVE)
+}
+
 /// Prior σ of a periodic parameter (rad): negligible against any data term (a 1-rad move costs
 /// 5·10⁻⁵ in ½‖r‖²), it only keeps the normal equations regular where an angle has no
 /// sensitivity.
@@ -1131,6 +1144,40 @@ pub(crate) fn test_effects(
                             *x = v;
                         }
                         let mut st = model.clone();
+                        st.effects.push(ev);
+                        let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
+                        if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
+                            let e = super::signal::energy(&r.residual);
+                            if none_or(fit.as_ref(), |x| e < x.0) {
+                                fit = Some((e, r, sp));
+                            }
+                        }
+                    }
+                }
+                // The same starts from the prior nominal values, for the first effect: the
+                // calibration of the null model may have moved a nominal parameter to stand in
+                // for the effect (a strut friction read as extra damping, c_sus +11 %), and from
+                // there the joint fit stays in the valley the stand-in dug (seed-2042 c015). Later
+                // effects start from nominal values fitted jointly with the effects before them.
+                if grid.is_none()
+                    && model.effects.is_empty()
+                    && moved_off_prior(&model, &opts.calibrate)
+                {
+                    let mut starts = vec![s.start.clone()];
+                    for &(q, v) in s.id.shape_starts() {
+                        let mut ev = s.start.clone();
+                        if let Some(x) = ev.values.get_mut(q) {
+                            *x = v;
+                        }
+                        starts.push(ev);
+                    }
+                    for ev in starts {
+                        let mut st = model.clone();
+                        for (p, f) in st.factors.iter_mut() {
+                            if opts.calibrate.contains(p) {
+                                *f = 1.0;
+                            }
+                        }
                         st.effects.push(ev);
                         let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
                         if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
@@ -2573,6 +2620,31 @@ mod tests {
         assert_eq!(identified_columns(&j, &[2]), 0);
         // Out-of-range columns are ignored, not a panic.
         assert_eq!(identified_columns(&j, &[0, 7]), 1);
+    }
+
+    #[test]
+    fn the_joint_fit_restarts_from_the_prior_only_when_a_calibrated_parameter_moved() {
+        let model = |factors: Vec<(CalParam, f64)>| Model {
+            factors,
+            effects: vec![],
+        };
+        let cal = [CalParam::MS, CalParam::CSus];
+        // Within 3 % of the prior: nothing to restart from.
+        assert!(!moved_off_prior(
+            &model(vec![(CalParam::MS, 1.02), (CalParam::CSus, 0.975)]),
+            &cal
+        ));
+        // c_sus 11 % up (a friction read as damping): restart.
+        assert!(moved_off_prior(
+            &model(vec![(CalParam::MS, 1.0), (CalParam::CSus, 1.106)]),
+            &cal
+        ));
+        assert!(moved_off_prior(&model(vec![(CalParam::CSus, 0.9)]), &cal));
+        // A factor the fit does not calibrate is not the fit's to reset.
+        assert!(!moved_off_prior(
+            &model(vec![(CalParam::KSus, 1.2), (CalParam::CSus, 1.0)]),
+            &cal
+        ));
     }
 
     #[test]
