@@ -228,8 +228,10 @@ const P_DAMPER_ASYMMETRY: [ParamSpec; 3] = [
     // strut slides fast, not where a friction sticks, and a fit that runs to that bound is
     // taken for such an absorption.
     pspec("v_knee_mps", "m/s", 0.15, 2.0, Scale::Log).extremes(Extreme::Lower),
-    // 1 is no knee (the effect's absent limit); both ends are dampers no valve makes.
-    pspec("slope_beyond_knee", "-", 0.2, 1.5, Scale::Linear).extremes(Extreme::Both),
+    // 1 is no knee (the effect's absent limit). A blow-off valve flattens the force beyond
+    // its knee to a tenth or two of the low-speed slope; a fit below that (the extreme zone
+    // of the lower end reaches 0.12) or beyond 1.4 is a damper no valve makes.
+    pspec("slope_beyond_knee", "-", 0.05, 1.5, Scale::Linear).extremes(Extreme::Both),
 ];
 const P_BEARING_CLEARANCE: [ParamSpec; 2] = [
     pspec("clearance_m", "m", 2e-6, 1e-3, Scale::Log),

@@ -23,7 +23,7 @@ use std::collections::BTreeMap;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-use super::calibrate::{calibrate_spec, CalOptions, CalSpec};
+use super::calibrate::{calibrate_spec, CalOptions, CalResult, CalSpec};
 use super::effects::{EffectId, EffectValue, ParamSpec};
 use super::reader::{Case, RunRoad};
 use super::replay::CalParam;
@@ -1107,19 +1107,23 @@ pub(crate) fn test_effects(
                 let mut fit = calibrate_spec(&f, &specs, &cal)
                     .ok()
                     .map(|r| (super::signal::energy(&r.residual), r, specs));
+                // The joint fit from another start model, kept when it ends lower.
+                let keep_better = |fit: &mut Option<(f64, CalResult, Vec<CalSpec>)>, st: &Model| {
+                    let sp = hyp.specs(&opts.calibrate, st, &opts.cal);
+                    if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
+                        let e = super::signal::energy(&r.residual);
+                        if none_or(fit.as_ref(), |x| e < x.0) {
+                            *fit = Some((e, r, sp));
+                        }
+                    }
+                };
                 // A fit that ends worse than the null did not find the effect's basin: try the
                 // other starts and keep the best.
                 if none_or(fit.as_ref(), |x| x.0 > e0) {
                     for ev in &s.alt {
                         let mut st = model.clone();
                         st.effects.push(ev.clone());
-                        let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
-                        if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
-                            let e = super::signal::energy(&r.residual);
-                            if none_or(fit.as_ref(), |x| e < x.0) {
-                                fit = Some((e, r, sp));
-                            }
-                        }
+                        keep_better(&mut fit, &st);
                         if fit.as_ref().is_some_and(|x| x.0 <= e0) {
                             break;
                         }
@@ -1145,13 +1149,7 @@ pub(crate) fn test_effects(
                         }
                         let mut st = model.clone();
                         st.effects.push(ev);
-                        let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
-                        if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
-                            let e = super::signal::energy(&r.residual);
-                            if none_or(fit.as_ref(), |x| e < x.0) {
-                                fit = Some((e, r, sp));
-                            }
-                        }
+                        keep_better(&mut fit, &st);
                     }
                 }
                 // The same starts from the prior nominal values, for the first effect: the
@@ -1179,13 +1177,7 @@ pub(crate) fn test_effects(
                             }
                         }
                         st.effects.push(ev);
-                        let sp = hyp.specs(&opts.calibrate, &st, &opts.cal);
-                        if let Ok(r) = calibrate_spec(&f, &sp, &cal) {
-                            let e = super::signal::energy(&r.residual);
-                            if none_or(fit.as_ref(), |x| e < x.0) {
-                                fit = Some((e, r, sp));
-                            }
-                        }
+                        keep_better(&mut fit, &st);
                     }
                 }
                 let Some((e1, res, specs)) = fit else {
