@@ -233,9 +233,12 @@ const P_DAMPER_ASYMMETRY: [ParamSpec; 3] = [
     // of the lower end reaches 0.12) or beyond 1.4 is a damper no valve makes.
     pspec("slope_beyond_knee", "-", 0.05, 1.5, Scale::Linear).extremes(Extreme::Both),
 ];
-const P_BEARING_CLEARANCE: [ParamSpec; 2] = [
+const P_BEARING_CLEARANCE: [ParamSpec; 3] = [
     pspec("clearance_m", "m", 2e-6, 1e-3, Scale::Log),
     pspec("softness", "-", 0.02, 3.0, Scale::Log).extremes(Extreme::Neither),
+    // Load–deflection exponent: 1 linear, 10/9 roller (line contact), 3/2 ball (point contact);
+    // 2 bounds what a rolling contact can do (both ends are forms, not absorption).
+    pspec("exponent", "-", 1.0, 2.0, Scale::Linear).extremes(Extreme::Neither),
 ];
 /// A phase per run (rad): the wheel's angle at t = 0 is unknown.
 const PHASE_PER_RUN: ParamSpec = ParamSpec {
@@ -371,7 +374,8 @@ impl EffectId {
             BrakeLag => &[0.005],
             SuspFriction => &[5e-4],
             StaticEccentricity => &[0.0],
-            BearingClearance => &[1.0],
+            // Softness 1; the exponent of the ball bearing a hub motor runs on.
+            BearingClearance => &[1.0, 1.5],
             WheelSpeedQuantization => &[0.001],
             // Screened without a knee (slope 1: v_knee then does not matter).
             DamperAsymmetry => &[DAMPER_KNEE_START_MPS, 1.0],
@@ -440,7 +444,10 @@ impl EffectId {
                 needs_road: false,
                 confused_with: &[Uemf],
                 discriminate: "motor on/off runs at the same speed: the UEMF needs current, the \
-                               clearance does not",
+                               clearance does not; against a stiffer bearing (nominal k_bear), \
+                               runs at two bearing loads (a payload, or braking at two \
+                               decelerations): the contact stiffens with the load, k_bear does \
+                               not",
             },
             StaticEccentricity => Signature {
                 channels: &["az_axle", "Fz_tire", "az_body"],
@@ -507,7 +514,7 @@ impl EffectId {
             BrakeLag => "first-order lag τ and dead time d between T_brake_cmd and the applied caliper torque",
             SuspFriction => "Dahl friction in parallel with the strut: normalised bristle ṡ = (v − |v| s)/d, force F_c·s (a spring of stiffness F_c/d while it sticks, F_c·sign(v) when it slides)",
             DamperAsymmetry => "bilinear damper, c_rebound/c_compression = ratio with mean c_sus, whose force grows with slope_beyond_knee of its low-speed slope beyond a smooth knee at v_knee (a digressive valve below 1)",
-            BearingClearance => "radial contact with clearance c: spring k_bear·δ_0/(δ_0 − c) on max(|δ| − c, 0), keeping the static load at the nominal deflection δ_0",
+            BearingClearance => "radial contact with clearance c and load–deflection exponent n: force k_bear·δ_0·(pen(|δ|)/pen(δ_0))^n on the smoothed penetration pen = max(|δ| − c, 0), keeping the static load at the nominal deflection δ_0",
             StaticEccentricity => "rotating force m_e·ω² at the wheel angle + a per-run phase",
             RoadEnveloping => "zero-phase exponential smoothing of the measured road over a length ℓ",
             WheelSpeedQuantization => "mean of ω over one tooth period 2π/(N ω), reported with a latency",
@@ -685,30 +692,39 @@ pub const CLEARANCE_MAX_OF_SAG: f64 = 0.95;
 /// The library's bearing contact with clearance, resolved once per run (the replay's
 /// right-hand side only evaluates [`BearingContact::extra`]).
 ///
-/// Radial contact with clearance c: a spring k_c on the penetration max(|δ| − c, 0) along the
-/// rotor-minus-stator displacement δ, its corner smoothed (softplus) over ± w = softness ·
-/// min(c, δ_0 − c), k_c chosen so that the static bearing load W_b = k_bear·δ_0 is carried at
-/// the nominal static deflection δ_0 (k_bear is the secant stiffness measured at that load):
-/// k_c = k_bear·δ_0/pen(δ_0). A small softness is a sharp-edged contact (piecewise linear);
-/// about 1 the contact stiffens progressively through the operating point, as a
-/// rolling-element contact does. Without a static deflection (δ_0 = 0) it is the plain dead
-/// zone, k_c = k_bear, w = softness·c.
+/// Radial contact with clearance c and load–deflection exponent n: a force
+/// F_0·(pen(|δ|)/p_0)^n along the rotor-minus-stator displacement δ, where pen is the
+/// penetration max(|δ| − c, 0) with its corner smoothed (softplus) over ± w = softness ·
+/// min(c, δ_0 − c). The scale is chosen so that the static bearing load W_b = k_bear·δ_0 is
+/// carried at the nominal static deflection δ_0 (k_bear is the secant stiffness measured at that
+/// load): F_0 = k_bear·δ_0, p_0 = pen(δ_0). n = 1 is a linear contact, n = 3/2 the Hertzian point
+/// contact of a ball bearing, n = 10/9 the line contact of a roller bearing (Harris &
+/// Kotzalas, *Rolling Bearing Analysis*, ch. 7); the radial tangent stiffness at the static load
+/// is then n·k_bear·δ_0/(δ_0 − c), the tangential one k_bear. A small softness is a sharp-edged
+/// contact; about 1 the contact stiffens progressively through the operating point. Without a
+/// static deflection (δ_0 = 0) it is the plain dead zone, F_0 = k_bear·c, p_0 = c, w =
+/// softness·c.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BearingContact {
     /// Clearance, capped at [`CLEARANCE_MAX_OF_SAG`]·δ_0, m.
     pub c: f64,
     /// Half-width of the corner smoothing, m.
     pub w: f64,
-    /// Contact stiffness k_c, N/m.
-    pub k_c: f64,
+    /// Force scale F_0, N.
+    pub f_0: f64,
+    /// Penetration scale p_0, m.
+    pub p_0: f64,
+    /// Load–deflection exponent n, -.
+    pub n: f64,
     /// Nominal bearing stiffness k_bear, N/m.
     pub k: f64,
 }
 
 impl BearingContact {
-    /// Resolves clearance `c` (m) and `softness` (-) for the bearing stiffness `k` (N/m) and
-    /// the static bearing deflection `sag` = W_b/k_bear (m; 0 for none).
-    pub fn new(c: f64, softness: f64, k: f64, sag: f64) -> Self {
+    /// Resolves clearance `c` (m), `softness` (-) and exponent `n` (-) for the bearing
+    /// stiffness `k` (N/m) and the static bearing deflection `sag` = W_b/k_bear (m; 0 for
+    /// none).
+    pub fn new(c: f64, softness: f64, n: f64, k: f64, sag: f64) -> Self {
         let sag = sag.abs();
         let (c, gap) = if sag > 0.0 {
             let c = c.min(CLEARANCE_MAX_OF_SAG * sag);
@@ -719,11 +735,14 @@ impl BearingContact {
         let mut out = Self {
             c,
             w: (softness * gap).max(1e-12),
-            k_c: k,
+            f_0: k * c,
+            p_0: c.max(1e-12),
+            n,
             k,
         };
         if sag > 0.0 {
-            out.k_c = k * sag / out.pen(sag);
+            out.f_0 = k * sag;
+            out.p_0 = out.pen(sag);
         }
         out
     }
@@ -743,7 +762,8 @@ impl BearingContact {
         if r <= 1e-15 {
             return (0.0, 0.0);
         }
-        let scale = self.k_c * self.pen(r) / r - self.k;
+        let f = self.f_0 * (self.pen(r) / self.p_0).powf(self.n);
+        let scale = f / r - self.k;
         (scale * dz, scale * dx)
     }
 }
@@ -799,6 +819,7 @@ impl PlantAddons {
                     a.clearance = Some(BearingContact::new(
                         e.get("clearance_m", run),
                         e.get("softness", run),
+                        e.get_or("exponent", run, 1.0),
                         k_bear,
                         sag,
                     ))
@@ -1299,7 +1320,7 @@ mod tests {
         // Without a static deflection: the plain dead zone.
         let k = 2e7;
         let a = PlantAddons {
-            clearance: Some(BearingContact::new(1e-4, 0.1, k, 0.0)),
+            clearance: Some(BearingContact::new(1e-4, 0.1, 1.0, k, 0.0)),
             ..Default::default()
         };
         let mut y = state();
@@ -1317,7 +1338,7 @@ mod tests {
         // δ_0 = 1.6e-4 m (Table 2: (m_s + m_ms) g / k_bear), c = δ_0 / 2.
         let (k, d0, c) = (2.08e7, 1.6e-4, 0.8e-4);
         let a = PlantAddons {
-            clearance: Some(BearingContact::new(c, 0.1, k, d0)),
+            clearance: Some(BearingContact::new(c, 0.1, 1.0, k, d0)),
             ..Default::default()
         };
         let total = |dz: f64, dx: f64| {
@@ -1345,7 +1366,7 @@ mod tests {
         assert!(fz.abs() < 0.01 * k * c, "{fz}");
         // A clearance beyond the static deflection is capped at 0.95 δ_0 (20× stiffer).
         let b = PlantAddons {
-            clearance: Some(BearingContact::new(1e-3, 0.1, k, d0)),
+            clearance: Some(BearingContact::new(1e-3, 0.1, 1.0, k, d0)),
             ..Default::default()
         };
         let mut y = state();
@@ -1355,6 +1376,33 @@ mod tests {
         let dn = k * (d0 - h) + b.forces(&y, 0.0, 0.0).f_bv;
         let kz = (up - dn) / (2.0 * h);
         assert!(kz > 15.0 * k && kz < 21.0 * k, "{}", kz / k);
+    }
+
+    #[test]
+    fn the_contact_exponent_sets_the_tangent_stiffness_and_keeps_the_static_load() {
+        // A Hertzian ball contact (n = 3/2) with c = δ_0/4: tangent n·k·δ_0/(δ_0 − c) = 2k,
+        // secant k at the static load, and k_h·pen^1.5 away from it (the truth's form).
+        let (k, d0, c) = (2.08e7, 1.6e-4, 0.4e-4);
+        let b = BearingContact::new(c, 0.02, 1.5, k, d0);
+        let total = |dz: f64| k * dz + b.extra(dz, 0.0).0;
+        assert!((total(d0) / (k * d0) - 1.0).abs() < 1e-9);
+        let h = 1e-8;
+        let kz = (total(d0 + h) - total(d0 - h)) / (2.0 * h);
+        assert!((kz / (2.0 * k) - 1.0).abs() < 1e-3, "{}", kz / k);
+        let k_h = k * d0 / (d0 - c).powf(1.5);
+        let dz = 2.5e-4;
+        assert!((total(dz) / (k_h * (dz - c).powf(1.5)) - 1.0).abs() < 1e-3);
+        // Tangential stiffness stays the secant k whatever the exponent.
+        let kx = (b.extra(d0, h).1 + k * h - b.extra(d0, -h).1 + k * h) / (2.0 * h);
+        assert!((kx / k - 1.0).abs() < 1e-3, "{}", kx / k);
+        // n = 1 is the linear contact of the same clearance.
+        let lin = BearingContact::new(c, 0.02, 1.0, k, d0);
+        let kz1 = (k * (2.0 * h) + lin.extra(d0 + h, 0.0).0 - lin.extra(d0 - h, 0.0).0) / (2.0 * h);
+        assert!(
+            (kz1 / (k * d0 / (d0 - c)) - 1.0).abs() < 1e-3,
+            "{}",
+            kz1 / k
+        );
     }
 
     #[test]

@@ -317,6 +317,57 @@ fn a_coarse_road_file_is_compared_in_the_band_it_resolves() {
     assert!(fine.issues.iter().all(|i| i.code != "N_ROAD_COARSE"));
 }
 
+/// Why a bearing clearance at a few times the noise is not named (docs/diagnosis.md §12, "Why
+/// bearing clearances were missed"): the truth's Hertzian contact, its secant stiffness k_bear
+/// at the static load, is about the static point a bearing 1.5 δ₀/(δ₀ − c) times stiffer, and
+/// a stiffer bearing (the nominal challenger k_bear, §8 step 4) explains its high-band residual
+/// about as well as the clearance itself. The library's own contact at the truth's values
+/// removes most of the az_axle residual above the wheel hop; the best k_bear factor removes
+/// most of that again.
+#[test]
+fn a_hertzian_clearance_replays_as_a_stiffer_bearing() {
+    let gen = "name = \"t\"\nseed = 5\ntruth_dt = 1e-5\nsample_rate_hz = 1000.0\n\
+         [sensors]\naz_axle = { noise_rms = 0.01 }\n\
+         [effects]\nbearing_clearance = { clearance_m = 3e-5 }\n\
+         [[run]]\nid = \"c50\"\nmanoeuvre = \"constant_speed\"\nv0_kmh = 50.0\n\
+         road_class = \"C\"\nroad_seed = 7\nduration_s = 0.6\n";
+    let (case, _) = case_from(gen);
+    let opts = DiagnoseOptions {
+        calibrate: vec![],
+        ..Default::default()
+    };
+    let run = &case.runs[0];
+    let az = sensors::output_index("az_axle").unwrap();
+    let dt = median_dt(run.t());
+    let f_lo = bands(&case.config, dt)
+        .iter()
+        .find(|b| b.name == "tyre_belt")
+        .map(|b| b.hz[0])
+        .unwrap();
+    // Energy of the az_axle residual above the wheel hop (tyre belt and bearing bands).
+    let high = |factors: &[(replay::CalParam, f64)], effects: &[effects::EffectValue]| {
+        let a = analyse_run_with(&case, run, 0, factors, effects, &opts, None).unwrap();
+        let r = a.series.resid[az].as_ref().unwrap();
+        signal::energy(&signal::bandpass(r, dt, f_lo, 0.5 / dt))
+    };
+    let nominal = high(&[], &[]);
+    let contact = effects::EffectValue {
+        id: effects::EffectId::BearingClearance,
+        values: vec![3e-5, 0.02, 1.5],
+        per_run: vec![vec![]],
+    };
+    let library = high(&[], &[contact]);
+    let stiffer = [1.3, 1.5, 1.7, 1.9, 2.2]
+        .iter()
+        .map(|f| high(&[(replay::CalParam::KBear, *f)], &[]))
+        .fold(f64::INFINITY, f64::min);
+    eprintln!("az_axle high-band residual: nominal {nominal:.4e}, library contact {library:.4e}, best k_bear {stiffer:.4e}");
+    // The library form reproduces the truth's effect ...
+    assert!(library < 0.4 * nominal, "{library} {nominal}");
+    // ... and a stiffer bearing removes at least 70 % of what it removes.
+    assert!(nominal - stiffer > 0.7 * (nominal - library), "{stiffer}");
+}
+
 /// Diagnostic experiment: the reality without perturbation (`TDT`, `WIN` env overrides).
 #[test]
 #[ignore]

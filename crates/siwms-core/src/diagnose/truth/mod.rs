@@ -19,7 +19,7 @@
 //! | `brake_lag { tau_s, dead_time_s }` | dead time then 1/(τs + 1)² on the applied caliper torque | dead time then one first-order stage |
 //! | `susp_friction { f_c_n, f_s_n, v_s_mps, sigma0, sigma1 }` | LuGre bristle model (Stribeck peak, presliding spring σ0, bristle damping σ1) added to F_sus | Dahl friction (pre-sliding spring, no Stribeck peak, no bristle damping) |
 //! | `damper_asymmetry { ratio, v_knee_mps }` | c_r/c_c = ratio, mean c_sus, tanh blend over 0.02 m/s, digressive (slope ½) beyond the knee | bilinear (c_c, c_r), no knee |
-//! | `bearing_clearance { clearance_m, k_h }` | Hertzian k_h max(\|δ\| − c, 0)^1.5 along the 2-D rotor−stator δ replacing k_bear δ (secant = k_bear at the static load) | radial contact with a softplus corner, static load kept |
+//! | `bearing_clearance { clearance_m, k_h }` | Hertzian k_h max(\|δ\| − c, 0)^1.5 along the 2-D rotor−stator δ replacing k_bear δ (secant = k_bear at the static load) | radial power-law contact (exponent fitted in 1–2) with a softplus corner, static load kept |
 //! | `static_eccentricity { m_e_kgm, second_harmonic, phase_rad }` | rotating force m_e ω² on the rotor (x, z) plus a 2× out-of-round term | 1× rotating force |
 //! | `road_enveloping { length_m }` | the plant rolls on the road smoothed by a Hann (cos²) window of total length L; the case's road file stays raw | zero-phase first-order smoothing |
 //! | `wheel_speed_quantization { teeth, latency_s }` | tone-ring period measurement from interpolated tooth edges of θ_mr, held between edges, published `latency_s` late | mean of ω over the last tooth period before each sample |
