@@ -71,6 +71,11 @@ impl Default for CalOptions {
     }
 }
 
+/// Half-width in θ of an unknown held at its value ([`CalSpec::held`]): 10⁻⁶, a relative
+/// change of 10⁻⁶ for a log-scaled parameter (large enough that its forward-difference step,
+/// 1/250 of it, stays above the replay's round-off).
+pub const HELD_HALF_WIDTH: f64 = 1e-6;
+
 /// One unknown of a general calibration: θ = centre + bound·tanh(φ/bound), prior
 /// θ ~ N(centre, prior_sigma²), search started at `start`; or, when `periodic`, an angle θ =
 /// centre + φ with no bound (the model is periodic in it; a tanh bound would freeze an angle
@@ -98,6 +103,18 @@ impl CalSpec {
             prior_sigma: opts.prior_sigma,
             start: 0.0,
             periodic: false,
+        }
+    }
+
+    /// The same unknown held at its start: centred there with a half-width of
+    /// [`HELD_HALF_WIDTH`], so that θ cannot leave it (the fit keeps the column; its prior
+    /// residual stays zero).
+    pub fn held(self) -> Self {
+        Self {
+            center: self.start,
+            bound: HELD_HALF_WIDTH,
+            periodic: false,
+            ..self
         }
     }
 
@@ -552,6 +569,42 @@ mod tests {
             (7.0, 7.0, 1.0)
         );
         assert_eq!(s.step_scale(), core::f64::consts::PI);
+    }
+
+    #[test]
+    fn a_held_unknown_stays_at_its_start_while_the_others_fit_around_it() {
+        // y = a·x + b·x², truth a = 1.5, b = −0.8. Free, both are found; with b held at 0.3
+        // (its start), b stays there to within the held half-width and a takes the
+        // least-squares value of the constrained problem, a = Σx(y − 0.3x²)/Σx².
+        let xs: Vec<f64> = (1..=100).map(|i| i as f64 / 100.0).collect();
+        let ys: Vec<f64> = xs.iter().map(|x| 1.5 * x - 0.8 * x * x).collect();
+        let f = |th: &[f64]| -> Result<Vec<f64>> {
+            Ok(xs
+                .iter()
+                .zip(&ys)
+                .map(|(x, y)| (th[0] * x + th[1] * x * x - y) / 1e-3)
+                .collect())
+        };
+        let spec = |start: f64| CalSpec {
+            center: 0.0,
+            bound: 5.0,
+            prior_sigma: 100.0,
+            start,
+            periodic: false,
+        };
+        let opts = CalOptions::default();
+        let free = calibrate_spec(&f, &[spec(0.0), spec(0.3)], &opts).unwrap();
+        assert!((free.theta[0] - 1.5).abs() < 1e-3, "{:?}", free.theta);
+        assert!((free.theta[1] + 0.8).abs() < 1e-3, "{:?}", free.theta);
+        let held = calibrate_spec(&f, &[spec(0.0), spec(0.3).held()], &opts).unwrap();
+        assert!(
+            (held.theta[1] - 0.3).abs() <= HELD_HALF_WIDTH,
+            "{:?}",
+            held.theta
+        );
+        let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| x * (y - 0.3 * x * x)).sum();
+        let sxx: f64 = xs.iter().map(|x| x * x).sum();
+        assert!((held.theta[0] - sxy / sxx).abs() < 1e-3, "{:?}", held.theta);
     }
 
     #[test]

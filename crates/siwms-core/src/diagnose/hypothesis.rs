@@ -189,6 +189,41 @@ fn delta_bic_grouped(r0: &[RunResid], r1: &[f64], infl: f64, k: f64, n_eff: f64)
     ll - penalty
 }
 
+/// The joint fit of the step's new effect (the last of `hyp`) again from `theta`, with its
+/// shape parameters (the global ones after the main) held at their screened values, when the
+/// fit at `theta` put one of them at an extreme of its range and its main parameter is not
+/// there. Returns the fit's residual energy, result and specs.
+fn refit_simplest(
+    hyp: &Hyp,
+    nominal: &[CalParam],
+    cal_opts: &CalOptions,
+    theta: &[f64],
+    s: &Screen,
+    f: &(dyn Fn(&[f64]) -> Result<Vec<f64>> + Sync),
+    cal: &CalOptions,
+) -> Option<(f64, CalResult, Vec<CalSpec>)> {
+    let gs = EffectValue::global_specs(s.id);
+    let mut st = hyp.unpack(nominal, theta);
+    let e = st.effects.iter_mut().find(|e| e.id == s.id)?;
+    let shape_extreme =
+        (1..gs.len()).any(|q| e.values.get(q).is_some_and(|v| gs[q].at_extreme(*v)));
+    if !shape_extreme || none_or(e.values.first(), |v| gs[0].at_extreme(*v)) {
+        return None;
+    }
+    for q in 1..gs.len() {
+        if let (Some(x), Some(v)) = (e.values.get_mut(q), s.start.values.get(q)) {
+            *x = *v;
+        }
+    }
+    let cols = hyp.columns_of(hyp.ids.len() - 1);
+    let mut sp = hyp.specs(nominal, &st, cal_opts);
+    for &c in cols.iter().take(gs.len()).skip(1) {
+        sp[c] = sp[c].held();
+    }
+    let r = calibrate_spec(f, &sp, cal).ok()?;
+    Some((super::signal::energy(&r.residual), r, sp))
+}
+
 /// The global parameters of the entry's effect fitted at an extreme of their physical range
 /// ([`ParamSpec::at_extreme`]), as `name = value (bound)`. Such an effect is not accepted: on
 /// seeds 2035–2040 no true effect that was accepted had a parameter within 10 % of an extreme
@@ -1180,9 +1215,35 @@ pub(crate) fn test_effects(
                         keep_better(&mut fit, &st);
                     }
                 }
-                let Some((e1, res, specs)) = fit else {
+                let Some((mut e1, mut res, mut specs)) = fit else {
                     continue;
                 };
+                // A shape parameter fitted at an extreme of its range (a damper flattened to
+                // nothing beyond its knee): the effect is fitted again in its simplest form, its
+                // shape parameters held at their screened values, and tested in that form. An
+                // extreme stands for a form stretched to absorb a gap it does not describe; an
+                // effect that explains the gap without the stretch is not that (seed-2044 c007:
+                // a friction + damper pair's damper at slope 0.05 beyond a 0.38 m/s knee, the
+                // truth's 0.5 beyond 0.25 m/s, refused). The main parameter at an extreme is
+                // still refused (below).
+                // The free fit's shape values, when the held form replaced it.
+                let mut held_shape: Vec<(&'static str, f64)> = Vec::new();
+                if grid.is_none() {
+                    if let Some((e, r, sp)) =
+                        refit_simplest(&hyp, &opts.calibrate, &opts.cal, &res.theta, s, &f, &cal)
+                    {
+                        if e < e0 {
+                            let free = hyp.unpack(&opts.calibrate, &res.theta);
+                            if let Some(ev) = free.effects.iter().find(|e| e.id == s.id) {
+                                let gs = EffectValue::global_specs(s.id);
+                                for (q, p) in gs.iter().enumerate().skip(1) {
+                                    held_shape.push((p.name, ev.values[q]));
+                                }
+                            }
+                            (e1, res, specs) = (e, r, sp);
+                        }
+                    }
+                }
                 let fitted = hyp.unpack(&opts.calibrate, &res.theta);
                 // The joint fit may have left the basin of the current model's own optimum: the
                 // current model at the fit's other parameters (the new effect taken out) explaining
@@ -1368,6 +1429,9 @@ pub(crate) fn test_effects(
                     evidence.insert("heldout_blocks_of_run".into(), k as f64);
                 }
                 evidence.insert("n_eff".into(), n_eff);
+                for (name, v) in &held_shape {
+                    evidence.insert(format!("free_fit.{name}"), *v);
+                }
                 if s.id == EffectId::BrakeLag {
                     let delay = ev.get("dead_time_s", 0) + ev.get("tau_s", 0);
                     evidence.insert("delay_over_sample".into(), delay / dt_sample);

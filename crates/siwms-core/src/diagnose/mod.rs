@@ -2082,6 +2082,22 @@ pub fn markdown(r: &Report) -> String {
                 noise_note(c)
             );
         }
+        for c in &r.candidates {
+            let free: Vec<String> = c
+                .evidence
+                .iter()
+                .filter_map(|(k, v)| Some(format!("{} = {v:.4}", k.strip_prefix("free_fit.")?)))
+                .collect();
+            if !free.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "- `{}`: fitted in its simplest form, the parameters after the first held at \
+                     their screened values: the free fit ran to an extreme of their range ({})",
+                    c.id,
+                    free.join(", ")
+                );
+            }
+        }
         for c in r
             .candidates
             .iter()
