@@ -189,10 +189,14 @@ fn delta_bic_grouped(r0: &[RunResid], r1: &[f64], infl: f64, k: f64, n_eff: f64)
     ll - penalty
 }
 
+/// Shape parameters of an effect as (name, value).
+type ShapeValues = Vec<(&'static str, f64)>;
+
 /// The joint fit of the step's new effect (the last of `hyp`) again from `theta`, with its
 /// shape parameters (the global ones after the main) held at their screened values, when the
 /// fit at `theta` put one of them at an extreme of its range and its main parameter is not
-/// there. Returns the fit's residual energy, result and specs.
+/// there. Returns the fit's residual energy, result and specs, and the free fit's shape values
+/// as (name, value).
 fn refit_simplest(
     hyp: &Hyp,
     nominal: &[CalParam],
@@ -201,7 +205,7 @@ fn refit_simplest(
     s: &Screen,
     f: &(dyn Fn(&[f64]) -> Result<Vec<f64>> + Sync),
     cal: &CalOptions,
-) -> Option<(f64, CalResult, Vec<CalSpec>)> {
+) -> Option<(f64, CalResult, Vec<CalSpec>, ShapeValues)> {
     let gs = EffectValue::global_specs(s.id);
     let mut st = hyp.unpack(nominal, theta);
     let e = st.effects.iter_mut().find(|e| e.id == s.id)?;
@@ -210,8 +214,10 @@ fn refit_simplest(
     if !shape_extreme || none_or(e.values.first(), |v| gs[0].at_extreme(*v)) {
         return None;
     }
+    let mut free = Vec::new();
     for q in 1..gs.len() {
         if let (Some(x), Some(v)) = (e.values.get_mut(q), s.start.values.get(q)) {
+            free.push((gs[q].name, *x));
             *x = *v;
         }
     }
@@ -221,7 +227,7 @@ fn refit_simplest(
         sp[c] = sp[c].held();
     }
     let r = calibrate_spec(f, &sp, cal).ok()?;
-    Some((super::signal::energy(&r.residual), r, sp))
+    Some((super::signal::energy(&r.residual), r, sp, free))
 }
 
 /// The global parameters of the entry's effect fitted at an extreme of their physical range
@@ -1225,22 +1231,15 @@ pub(crate) fn test_effects(
                 // effect that explains the gap without the stretch is not that (seed-2044 c007:
                 // a friction + damper pair's damper at slope 0.05 beyond a 0.38 m/s knee, the
                 // truth's 0.5 beyond 0.25 m/s, refused). The main parameter at an extreme is
-                // still refused (below).
-                // The free fit's shape values, when the held form replaced it.
-                let mut held_shape: Vec<(&'static str, f64)> = Vec::new();
+                // still refused (below). `held_shape`: the free fit's shape values, when the
+                // held form replaced it.
+                let mut held_shape: ShapeValues = Vec::new();
                 if grid.is_none() {
-                    if let Some((e, r, sp)) =
+                    if let Some((e, r, sp, free)) =
                         refit_simplest(&hyp, &opts.calibrate, &opts.cal, &res.theta, s, &f, &cal)
                     {
                         if e < e0 {
-                            let free = hyp.unpack(&opts.calibrate, &res.theta);
-                            if let Some(ev) = free.effects.iter().find(|e| e.id == s.id) {
-                                let gs = EffectValue::global_specs(s.id);
-                                for (q, p) in gs.iter().enumerate().skip(1) {
-                                    held_shape.push((p.name, ev.values[q]));
-                                }
-                            }
-                            (e1, res, specs) = (e, r, sp);
+                            (e1, res, specs, held_shape) = (e, r, sp, free);
                         }
                     }
                 }
