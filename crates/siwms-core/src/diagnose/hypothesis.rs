@@ -622,6 +622,10 @@ struct Hyp {
     ids: Vec<EffectId>,
     n_nominal: usize,
     n_runs: usize,
+    /// Global parameters held at their start, as (effect index in `ids`, parameter index): the
+    /// shape parameters of an effect accepted in its simplest form stay held in the fits of
+    /// the steps after it.
+    held: Vec<(usize, usize)>,
 }
 
 impl Hyp {
@@ -698,11 +702,16 @@ impl Hyp {
                 periodic: p.periodic,
             }
         };
-        for id in &self.ids {
+        for (j, id) in self.ids.iter().enumerate() {
             let ev = start.effects.iter().find(|e| e.id == *id);
             for (q, p) in EffectValue::global_specs(*id).iter().enumerate() {
                 let v = ev.and_then(|e| e.values.get(q).copied()).unwrap_or(p.lo);
-                s.push(spec(p, v));
+                let sp = spec(p, v);
+                s.push(if self.held.contains(&(j, q)) {
+                    sp.held()
+                } else {
+                    sp
+                });
             }
             let rs = EffectValue::run_specs(*id);
             for k in 0..self.n_runs {
@@ -887,6 +896,8 @@ pub(crate) fn test_effects(
     let mut moves: Vec<BasinMove> = Vec::new();
     'selection: loop {
         let mut model = null_start.clone();
+        // The accepted effects' held shape parameters ([`Hyp::held`]).
+        let mut held: Vec<(usize, usize)> = Vec::new();
         let mut out = Outcome::default();
         let mut r0 = fitter.resid(&model)?;
         // The null refit: the nominal parameters alone, with the objective and the budget of the
@@ -900,6 +911,7 @@ pub(crate) fn test_effects(
                 ids: vec![],
                 n_nominal: opts.calibrate.len(),
                 n_runs,
+                held: vec![],
             };
             let specs0 = hyp0.specs(&opts.calibrate, &model, &opts.cal);
             let f0 = |theta: &[f64]| -> Result<Vec<f64>> {
@@ -1122,6 +1134,7 @@ pub(crate) fn test_effects(
                     ids: ids_h,
                     n_nominal: opts.calibrate.len(),
                     n_runs,
+                    held: held.clone(),
                 };
                 let grid = if grid_tested(s.id) {
                     PhaseGrid::build(&fitter, case, &model, &r0, s.id)
@@ -1531,7 +1544,7 @@ pub(crate) fn test_effects(
                     let split = e.evidence.get("heldout_blocks_of_run").map(|k| *k as usize);
                     let scored = scored_runs.get(&id).map(|v| v.as_slice());
                     let ch = challenge(
-                        &fitter, case, opts, h, &model, &r0, id, claim, split, scored,
+                        &fitter, case, opts, h, &model, &r0, id, claim, split, scored, &held,
                     );
                     let e = &mut tested[i].0;
                     let matched = ch.as_ref().is_some_and(|c| c.matches(claim, h.heldout_tol));
@@ -1602,6 +1615,16 @@ pub(crate) fn test_effects(
             }
             match accepted_now {
                 Some((fitted, r_fit)) => {
+                    // An effect accepted in its simplest form keeps it in the later steps.
+                    if let Some(e) = out.accepted.last() {
+                        let j = fitted.effects.len() - 1;
+                        let gs = EffectValue::global_specs(fitted.effects[j].id);
+                        for (q, p) in gs.iter().enumerate() {
+                            if e.evidence.contains_key(&format!("free_fit.{}", p.name)) {
+                                held.push((j, q));
+                            }
+                        }
+                    }
                     model = fitted;
                     r0 = r_fit;
                     out.model = Some(model.clone());
@@ -1709,6 +1732,7 @@ fn challenge(
     claim: (f64, f64),
     split: Option<usize>,
     scored: Option<&[usize]>,
+    held: &[(usize, usize)],
 ) -> Option<Challenger> {
     let n_runs = case.runs.len();
     let affected = own_channels(id);
@@ -1731,6 +1755,7 @@ fn challenge(
             ids: model.effects.iter().map(|e| e.id).collect(),
             n_nominal: nominal.len(),
             n_runs,
+            held: held.to_vec(),
         };
         let specs = hyp.specs(&nominal, model, &opts.cal);
         let f = |theta: &[f64]| -> Result<Vec<f64>> {
@@ -2675,6 +2700,59 @@ mod tests {
         assert_eq!(identified_columns(&j, &[2]), 0);
         // Out-of-range columns are ignored, not a panic.
         assert_eq!(identified_columns(&j, &[0, 7]), 1);
+    }
+
+    #[test]
+    fn an_effect_accepted_in_its_simplest_form_keeps_its_shape_held_in_later_fits() {
+        use super::super::calibrate::HELD_HALF_WIDTH;
+        // A damper accepted knee-less (its knee and slope held), then a friction tested on top.
+        let damper = EffectValue {
+            id: EffectId::DamperAsymmetry,
+            values: vec![2.0, 0.3, 1.0],
+            per_run: vec![],
+        };
+        let friction = EffectValue {
+            id: EffectId::SuspFriction,
+            values: EffectValue::global_specs(EffectId::SuspFriction)
+                .iter()
+                .map(|p| p.lo)
+                .collect(),
+            per_run: vec![],
+        };
+        let start = Model {
+            factors: vec![(CalParam::CSus, 1.0)],
+            effects: vec![damper, friction],
+        };
+        let gd = EffectValue::global_specs(EffectId::DamperAsymmetry);
+        assert!(gd.len() >= 3, "ratio, knee and slope");
+        let mut hyp = Hyp {
+            ids: vec![EffectId::DamperAsymmetry, EffectId::SuspFriction],
+            n_nominal: 1,
+            n_runs: 2,
+            held: (1..gd.len()).map(|q| (0, q)).collect(),
+        };
+        let cal = CalOptions::default();
+        let specs = hyp.specs(&[CalParam::CSus], &start, &cal);
+        assert_eq!(specs.len(), hyp.n_params());
+        let damper_cols = hyp.columns_of(0);
+        // The damper's ratio and every column of the friction stay free; its shape is held.
+        assert!(specs[damper_cols[0]].bound > 10.0 * HELD_HALF_WIDTH);
+        for &c in &damper_cols[1..gd.len()] {
+            assert_eq!(specs[c].bound, HELD_HALF_WIDTH);
+            assert_eq!(specs[c].center, specs[c].start);
+        }
+        for c in hyp.columns_of(1) {
+            assert!(
+                specs[c].bound > 10.0 * HELD_HALF_WIDTH,
+                "friction column {c}"
+            );
+        }
+        // Without the hold the same layout frees them all.
+        hyp.held.clear();
+        let free = hyp.specs(&[CalParam::CSus], &start, &cal);
+        assert!(damper_cols
+            .iter()
+            .all(|&c| free[c].bound > 10.0 * HELD_HALF_WIDTH));
     }
 
     #[test]
