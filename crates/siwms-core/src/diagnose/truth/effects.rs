@@ -163,15 +163,37 @@ impl DamperAsymmetry {
 /// stays). By default k_h makes the secant stiffness at the static bearing load W_b =
 /// (m_s + m_ms) g equal k_bear: at δ_0 = W_b / k_bear, k_h (δ_0 − c)^1.5 = W_b, so the static
 /// position is the nominal one (which needs c < δ_0).
+///
+/// `form = "dead_zone"` is the plain radial dead zone k_bear max(|δ| − c, 0) instead: the
+/// stiffness past the contact is k_bear, so the rotor sits c lower than nominal (any c) and
+/// the tangential stiffness about the static point is k_bear δ_0/(δ_0 + c).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BearingClearance {
     /// Radial clearance c, m.
     pub clearance_m: f64,
     /// Hertzian contact coefficient k_h, N/m^1.5 (default: secant stiffness k_bear at the
-    /// static load, see above).
+    /// static load, see above). Only for the Hertzian form.
     #[serde(default)]
     pub k_h: Option<f64>,
+    /// The contact law (default Hertzian).
+    #[serde(default)]
+    pub form: BearingForm,
+}
+
+/// The contact law of the truth's bearing clearance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BearingForm {
+    /// Hertzian point contact k_h max(|δ| − c, 0)^1.5 (a ball bearing).
+    #[default]
+    Hertz,
+    /// Linear contact k_bear max(|δ| − c, 0): a dead zone in front of the nominal spring.
+    DeadZone,
+    /// A dead zone on each of the nominal springs F_bv, F_bl (their own axes): k_bear times
+    /// sign(δ_i) max(|δ_i| − c, 0), so that the rotor is free over ±c longitudinally while the
+    /// braking force does not press it against one side.
+    DeadZoneAxes,
 }
 
 /// Rotor mass imbalance and out-of-round (truth effect `static_eccentricity`).
@@ -540,14 +562,31 @@ impl Effects {
 pub struct BearingHertz {
     /// Radial clearance, m.
     pub c: f64,
-    /// Contact coefficient, N/m^1.5.
+    /// Contact coefficient, N/m^1.5 (Hertzian) or N/m (dead zone).
     pub k_h: f64,
+    /// The contact law.
+    pub form: BearingForm,
 }
 
 impl BearingHertz {
     /// Resolves `p` for the bearing stiffness `k_bear` (N/m) and static bearing load `w_b` (N):
     /// k_h = W_b / (δ_0 − c)^1.5 with δ_0 = W_b / k_bear unless given.
     pub fn resolve(p: &BearingClearance, k_bear: f64, w_b: f64) -> Result<Self> {
+        if p.form != BearingForm::Hertz {
+            if p.k_h.is_some() {
+                return Err(invalid(
+                    "bearing_clearance.k_h",
+                    "k_h is the Hertzian coefficient; the dead zone's stiffness is k_bear \
+                     (remove k_h or set form = \"hertz\")"
+                        .into(),
+                ));
+            }
+            return Ok(Self {
+                c: p.clearance_m,
+                k_h: k_bear,
+                form: p.form,
+            });
+        }
         let d0 = w_b / k_bear;
         let k_h = match p.k_h {
             Some(k) => k,
@@ -568,6 +607,7 @@ impl BearingHertz {
         Ok(Self {
             c: p.clearance_m,
             k_h,
+            form: BearingForm::Hertz,
         })
     }
 
@@ -575,12 +615,20 @@ impl BearingHertz {
     /// the sign of the spring k_bear δ it replaces.
     #[inline]
     pub fn force(&self, dx: f64, dz: f64) -> (f64, f64) {
+        if self.form == BearingForm::DeadZoneAxes {
+            let dead = |d: f64| d.signum() * (d.abs() - self.c).max(0.0);
+            return (self.k_h * dead(dx), self.k_h * dead(dz));
+        }
         let r = dx.hypot(dz);
         let pen = r - self.c;
         if pen <= 0.0 {
             return (0.0, 0.0);
         }
-        let f = self.k_h * pen * pen.sqrt();
+        let f = if self.form == BearingForm::DeadZone {
+            self.k_h * pen
+        } else {
+            self.k_h * pen * pen.sqrt()
+        };
         (f * dx / r, f * dz / r)
     }
 }
@@ -925,6 +973,7 @@ mod tests {
             &BearingClearance {
                 clearance_m: 5e-5,
                 k_h: None,
+                form: BearingForm::Hertz,
             },
             k_bear,
             w_b,
@@ -944,12 +993,74 @@ mod tests {
             &BearingClearance {
                 clearance_m: 1e-3,
                 k_h: None,
+                form: BearingForm::Hertz,
             },
             k_bear,
             w_b,
         )
         .unwrap_err();
         assert!(format!("{e:?}").contains("effects.bearing_clearance.clearance_m"));
+    }
+
+    #[test]
+    fn bearing_dead_zone_form_is_linear_past_the_contact_and_shifts_the_static_point() {
+        let (k_bear, w_b) = (2.08e7, 3650.0);
+        let d0 = w_b / k_bear;
+        // A clearance larger than the sag is fine for the dead zone (not for the Hertzian k_h).
+        for c in [5e-5, 3e-4] {
+            let b = BearingHertz::resolve(
+                &BearingClearance {
+                    clearance_m: c,
+                    k_h: None,
+                    form: BearingForm::DeadZone,
+                },
+                k_bear,
+                w_b,
+            )
+            .unwrap();
+            assert_eq!(b.force(0.0, 0.99 * c), (0.0, 0.0));
+            // The static load is carried at δ_0 + c, with the slope k_bear there.
+            let (_, fz) = b.force(0.0, d0 + c);
+            assert!((fz / w_b - 1.0).abs() < 1e-12, "{fz}");
+            let h = 1e-7;
+            let kz = (b.force(0.0, d0 + c + h).1 - b.force(0.0, d0 + c - h).1) / (2.0 * h);
+            assert!((kz / k_bear - 1.0).abs() < 1e-9, "{kz}");
+            // Tangential stiffness about the static point: F/|δ| = k_bear δ_0/(δ_0 + c).
+            let kx = b.force(h, d0 + c).0 / h;
+            assert!((kx / (k_bear * d0 / (d0 + c)) - 1.0).abs() < 1e-6, "{kx}");
+        }
+        // The dead zone has no k_h of its own.
+        let e = BearingHertz::resolve(
+            &BearingClearance {
+                clearance_m: 5e-5,
+                k_h: Some(1e9),
+                form: BearingForm::DeadZone,
+            },
+            k_bear,
+            w_b,
+        )
+        .unwrap_err();
+        assert!(format!("{e:?}").contains("effects.bearing_clearance.k_h"));
+        let p: BearingClearance =
+            toml::from_str("clearance_m = 5e-5\nform = \"dead_zone\"").unwrap();
+        assert_eq!(p.form, BearingForm::DeadZone);
+        // On each axis: free inside ±c on that axis, k_bear beyond it, odd.
+        let a = BearingHertz::resolve(
+            &BearingClearance {
+                clearance_m: 5e-5,
+                k_h: None,
+                form: BearingForm::DeadZoneAxes,
+            },
+            k_bear,
+            w_b,
+        )
+        .unwrap();
+        assert_eq!(a.force(4e-5, -4e-5), (0.0, 0.0));
+        let (fx, fz) = a.force(-4e-5, d0 + 5e-5);
+        assert_eq!(fx, 0.0);
+        assert!((fz / w_b - 1.0).abs() < 1e-12);
+        let (gx, gz) = a.force(8e-5, -8e-5);
+        assert!((gx - k_bear * 3e-5).abs() < 1e-6 && (gz + k_bear * 3e-5).abs() < 1e-6);
     }
 
     #[test]

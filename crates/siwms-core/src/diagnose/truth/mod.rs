@@ -19,7 +19,7 @@
 //! | `brake_lag { tau_s, dead_time_s }` | dead time then 1/(τs + 1)² on the applied caliper torque | dead time then one first-order stage |
 //! | `susp_friction { f_c_n, f_s_n, v_s_mps, sigma0, sigma1 }` | LuGre bristle model (Stribeck peak, presliding spring σ0, bristle damping σ1) added to F_sus | Dahl friction (pre-sliding spring, no Stribeck peak, no bristle damping) |
 //! | `damper_asymmetry { ratio, v_knee_mps }` | c_r/c_c = ratio, mean c_sus, tanh blend over 0.02 m/s, digressive (slope ½) beyond the knee | bilinear (c_c, c_r), no knee |
-//! | `bearing_clearance { clearance_m, k_h }` | Hertzian k_h max(\|δ\| − c, 0)^1.5 along the 2-D rotor−stator δ replacing k_bear δ (secant = k_bear at the static load) | radial power-law contact (exponent fitted in 1–2) with a softplus corner, static load kept |
+//! | `bearing_clearance { clearance_m, k_h, form }` | Hertzian k_h max(\|δ\| − c, 0)^1.5 along the 2-D rotor−stator δ replacing k_bear δ (secant = k_bear at the static load); `form = "dead_zone"`: k_bear max(\|δ\| − c, 0) radially, `"dead_zone_axes"`: a dead zone on each of F_bv, F_bl (not drawn by the benchmark) | radial power-law contact (exponent fitted in 1–2) with a softplus corner, static load kept |
 //! | `static_eccentricity { m_e_kgm, second_harmonic, phase_rad }` | rotating force m_e ω² on the rotor (x, z) plus a 2× out-of-round term | 1× rotating force |
 //! | `road_enveloping { length_m }` | the plant rolls on the road smoothed by a Hann (cos²) window of total length L; the case's road file stays raw | zero-phase first-order smoothing |
 //! | `wheel_speed_quantization { teeth, latency_s }` | tone-ring period measurement from interpolated tooth edges of θ_mr, held between edges, published `latency_s` late | mean of ω over the last tooth period before each sample |
@@ -93,7 +93,7 @@ use core::ops::ControlFlow;
 use serde::Deserialize;
 
 pub use effects::{
-    envelop_road, hann_gain, AccelLowpass, BearingClearance, BearingHertz, BrakeLag,
+    envelop_road, hann_gain, AccelLowpass, BearingClearance, BearingForm, BearingHertz, BrakeLag,
     BrakeTorqueRipple, DamperAsymmetry, Effects, LagLine, LuGre, ProgressiveSpring, RoadEnveloping,
     SecondOrderLowpass, StaticEccentricity, SuspFriction, ToneRing, Uemf, WheelSpeedQuantization,
 };
@@ -1424,6 +1424,22 @@ motor_on = true
             "az_axle",
             0.1,
         );
+    }
+
+    #[test]
+    fn a_per_axis_clearance_shows_fore_and_aft_where_a_radial_dead_zone_hardly_shows() {
+        // Braking presses the rotor against one side of its fore-and-aft play: on each axis the
+        // clearance is crossed at the brake onset; a radial dead zone, always loaded by the
+        // wheel load, only softens the bearing tangentially (k_bear δ_0/(δ_0 + c)).
+        const STOP: &str = "[[run]]\nid = \"b50\"\nmanoeuvre = \"abs_braking\"\n\
+                            v0_kmh = 50.0\nroad_class = \"C\"\nroad_seed = 7\nduration_s = 0.5\n";
+        let ax = |form: &str| {
+            let e = format!("bearing_clearance = {{ clearance_m = 2e-4, form = \"{form}\" }}");
+            shows_in(&e, STOP, "ax_body", 0.0).strength_by_channel["ax_body"]
+        };
+        let (axes, radial) = (ax("dead_zone_axes"), ax("dead_zone"));
+        eprintln!("ax_body strength: per axis {axes}, radial dead zone {radial}");
+        assert!(axes > 3.0 * radial, "{axes} {radial}");
     }
 
     #[test]
