@@ -364,7 +364,7 @@ impl Effects {
 
     /// Physical checks of every parameter, for the generator's fine step `dt` (s). The errors
     /// name the key (`effects.<id>.<field>`). Checks that need the plant (the bearing clearance
-    /// against the static sag) are in [`BearingHertz::resolve`].
+    /// against the static sag) are in [`BearingContactLaw::resolve`].
     pub fn validate(&self, dt: f64) -> Result<()> {
         const INF: f64 = f64::INFINITY;
         if let Some(p) = &self.accel_lowpass {
@@ -557,9 +557,9 @@ impl Effects {
 // ---------------------------------------------------------------------------------------------
 // Forms.
 
-/// The bearing contact with its resolved coefficient.
+/// The truth's bearing contact (any [`BearingForm`]) with its resolved coefficient.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BearingHertz {
+pub struct BearingContactLaw {
     /// Radial clearance, m.
     pub c: f64,
     /// Contact coefficient, N/m^1.5 (Hertzian) or N/m (dead zone).
@@ -568,9 +568,10 @@ pub struct BearingHertz {
     pub form: BearingForm,
 }
 
-impl BearingHertz {
+impl BearingContactLaw {
     /// Resolves `p` for the bearing stiffness `k_bear` (N/m) and static bearing load `w_b` (N):
-    /// k_h = W_b / (δ_0 − c)^1.5 with δ_0 = W_b / k_bear unless given.
+    /// for the Hertzian form k_h = W_b / (δ_0 − c)^1.5 with δ_0 = W_b / k_bear unless given;
+    /// for the dead zones the stiffness past the contact is k_bear (a k_h is refused).
     pub fn resolve(p: &BearingClearance, k_bear: f64, w_b: f64) -> Result<Self> {
         if p.form != BearingForm::Hertz {
             if p.k_h.is_some() {
@@ -969,7 +970,7 @@ mod tests {
     #[test]
     fn bearing_dead_zone_and_secant_stiffness() {
         let (k_bear, w_b) = (2.08e7, 3650.0);
-        let b = BearingHertz::resolve(
+        let b = BearingContactLaw::resolve(
             &BearingClearance {
                 clearance_m: 5e-5,
                 k_h: None,
@@ -989,7 +990,7 @@ mod tests {
         assert!((gx.hypot(gz) - fz).abs() < 1e-9 * fz);
         assert!(gx > 0.0 && gz < 0.0);
         // Too much clearance for the derived k_h.
-        let e = BearingHertz::resolve(
+        let e = BearingContactLaw::resolve(
             &BearingClearance {
                 clearance_m: 1e-3,
                 k_h: None,
@@ -1008,7 +1009,7 @@ mod tests {
         let d0 = w_b / k_bear;
         // A clearance larger than the sag is fine for the dead zone (not for the Hertzian k_h).
         for c in [5e-5, 3e-4] {
-            let b = BearingHertz::resolve(
+            let b = BearingContactLaw::resolve(
                 &BearingClearance {
                     clearance_m: c,
                     k_h: None,
@@ -1030,7 +1031,7 @@ mod tests {
             assert!((kx / (k_bear * d0 / (d0 + c)) - 1.0).abs() < 1e-6, "{kx}");
         }
         // The dead zone has no k_h of its own.
-        let e = BearingHertz::resolve(
+        let e = BearingContactLaw::resolve(
             &BearingClearance {
                 clearance_m: 5e-5,
                 k_h: Some(1e9),
@@ -1045,7 +1046,7 @@ mod tests {
             toml::from_str("clearance_m = 5e-5\nform = \"dead_zone\"").unwrap();
         assert_eq!(p.form, BearingForm::DeadZone);
         // On each axis: free inside ±c on that axis, k_bear beyond it, odd.
-        let a = BearingHertz::resolve(
+        let a = BearingContactLaw::resolve(
             &BearingClearance {
                 clearance_m: 5e-5,
                 k_h: None,

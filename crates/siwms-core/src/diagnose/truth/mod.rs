@@ -93,9 +93,10 @@ use core::ops::ControlFlow;
 use serde::Deserialize;
 
 pub use effects::{
-    envelop_road, hann_gain, AccelLowpass, BearingClearance, BearingForm, BearingHertz, BrakeLag,
-    BrakeTorqueRipple, DamperAsymmetry, Effects, LagLine, LuGre, ProgressiveSpring, RoadEnveloping,
-    SecondOrderLowpass, StaticEccentricity, SuspFriction, ToneRing, Uemf, WheelSpeedQuantization,
+    envelop_road, hann_gain, AccelLowpass, BearingClearance, BearingContactLaw, BearingForm,
+    BrakeLag, BrakeTorqueRipple, DamperAsymmetry, Effects, LagLine, LuGre, ProgressiveSpring,
+    RoadEnveloping, SecondOrderLowpass, StaticEccentricity, SuspFriction, ToneRing, Uemf,
+    WheelSpeedQuantization,
 };
 
 use super::reader::SensorSpec;
@@ -113,7 +114,7 @@ use crate::{Error, Result};
 struct TruthForces {
     damper: Option<DamperAsymmetry>,
     c_sus: f64,
-    bearing: Option<BearingHertz>,
+    bearing: Option<BearingContactLaw>,
     k_bear: f64,
     ecc: Option<StaticEccentricity>,
     spring: Option<ProgressiveSpring>,
@@ -126,7 +127,11 @@ impl TruthForces {
     fn new(eff: &Effects, plant: &Plant<'_>, y0: &[f64; N]) -> Result<Self> {
         let v = &plant.vehicle;
         let bearing = match &eff.bearing_clearance {
-            Some(p) => Some(BearingHertz::resolve(p, v.k_bear, (v.m_s + v.m_ms) * v.g)?),
+            Some(p) => Some(BearingContactLaw::resolve(
+                p,
+                v.k_bear,
+                (v.m_s + v.m_ms) * v.g,
+            )?),
             None => None,
         };
         Ok(Self {
