@@ -810,11 +810,49 @@ fn three_digits(x: f64) -> String {
 /// Fewest samples a run needs to be diagnosed (`E_TOO_SHORT`).
 pub const MIN_SAMPLES: usize = 50;
 
+/// Spacing of travel (m) a `road_z` column is resampled to between its samples by
+/// [`road_from_time`]: below the model's default road grid of 5 mm.
+pub const ROAD_Z_RESAMPLE_SPACING_M: f64 = 0.004;
+
+/// Most points [`road_from_time`] puts between two samples of a `road_z` column (with
+/// [`ROAD_Z_RESAMPLE_SPACING_M`], a 4 mm grid up to 64 mm of travel per sample: 64 m/s at
+/// 1 kHz).
+pub const ROAD_Z_RESAMPLE_MAX: usize = 16;
+
 /// The road profile (x, z) of a `road_z` column sampled in time, laid over the body's travel
 /// x = ∫ v_vehicle dt from the first sample (trapezoid; the replay's own travel), thinned by
 /// [`road_over_travel`]. None when fewer than 2 points remain.
+///
+/// Between samples the column is reconstructed in time by a natural cubic spline and resampled
+/// every [`ROAD_Z_RESAMPLE_SPACING_M`] of travel (x linear in time between samples), because
+/// the profile is then looked up by linear interpolation: a chord between 1 kHz samples at
+/// 16 m/s (16 mm of road) loses 3–8 % of the road's amplitude at 100–155 Hz (1 − sinc² of the
+/// sample interval), the tyre-belt band, which braking couples into az_axle (docs/diagnosis.md
+/// §2). A column with a non-finite value or non-increasing time is laid out as sampled.
 pub fn road_from_time(t: &[f64], v: &[f64], z: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
-    road_over_travel(&super::signal::cumulative_trapezoid(t, v), z)
+    let x = super::signal::cumulative_trapezoid(t, v);
+    let n = x.len().min(z.len());
+    let Some(m) = super::signal::natural_spline(&t[..n], &z[..n]) else {
+        return road_over_travel(&x, z);
+    };
+    let (mut xs, mut zs) = (Vec::with_capacity(2 * n), Vec::with_capacity(2 * n));
+    for i in 0..n {
+        xs.push(x[i]);
+        zs.push(z[i]);
+        if i + 1 == n {
+            break;
+        }
+        let dx = x[i + 1] - x[i];
+        let parts = (dx / ROAD_Z_RESAMPLE_SPACING_M)
+            .ceil()
+            .clamp(1.0, ROAD_Z_RESAMPLE_MAX as f64) as usize;
+        for k in 1..parts {
+            let u = k as f64 / parts as f64;
+            xs.push(x[i] + u * dx);
+            zs.push(super::signal::spline_at(&t[..n], &z[..n], &m, i, u));
+        }
+    }
+    road_over_travel(&xs, &zs)
 }
 
 /// The road profile (x, z) of elevations `z` met at the travels `x` (m): one point per

@@ -168,6 +168,48 @@ pub fn cumulative_trapezoid(t: &[f64], x: &[f64]) -> Vec<f64> {
     out
 }
 
+/// Natural cubic spline through (`t`, `y`): its second derivatives at the knots (0 at both
+/// ends), by the tridiagonal (Thomas) solve of the continuity of the first derivative. `t`
+/// strictly increasing, `y` as long; None otherwise or with fewer than 2 knots or a
+/// non-finite value. Evaluate with [`spline_at`].
+pub fn natural_spline(t: &[f64], y: &[f64]) -> Option<Vec<f64>> {
+    let n = t.len();
+    if n < 2 || y.len() != n || t.iter().chain(y).any(|v| !v.is_finite()) {
+        return None;
+    }
+    if t.windows(2).any(|w| w[1] <= w[0]) {
+        return None;
+    }
+    let mut m = vec![0.0; n];
+    if n == 2 {
+        return Some(m);
+    }
+    // Rows i = 1..n-1: h[i-1] m[i-1] + 2 (h[i-1] + h[i]) m[i] + h[i] m[i+1] = r[i].
+    let h = |i: usize| t[i + 1] - t[i];
+    let slope = |i: usize| (y[i + 1] - y[i]) / h(i);
+    let mut c_prime = vec![0.0; n];
+    let mut d_prime = vec![0.0; n];
+    for i in 1..n - 1 {
+        let (a, b, c) = (h(i - 1), 2.0 * (h(i - 1) + h(i)), h(i));
+        let r = 6.0 * (slope(i) - slope(i - 1));
+        let den = b - a * c_prime[i - 1];
+        c_prime[i] = c / den;
+        d_prime[i] = (r - a * d_prime[i - 1]) / den;
+    }
+    for i in (1..n - 1).rev() {
+        m[i] = d_prime[i] - c_prime[i] * m[i + 1];
+    }
+    Some(m)
+}
+
+/// The natural cubic spline of [`natural_spline`] (second derivatives `m`) on knot interval
+/// `i` ([t[i], t[i+1]]) at t[i] + `u`·(t[i+1] − t[i]), u ∈ [0, 1].
+pub fn spline_at(t: &[f64], y: &[f64], m: &[f64], i: usize, u: f64) -> f64 {
+    let h = t[i + 1] - t[i];
+    let (a, b) = (1.0 - u, u);
+    a * y[i] + b * y[i + 1] + ((a * a * a - a) * m[i] + (b * b * b - b) * m[i + 1]) * h * h / 6.0
+}
+
 /// Mean of a slice (0 for empty).
 pub fn mean(x: &[f64]) -> f64 {
     if x.is_empty() {
@@ -371,6 +413,41 @@ pub fn interp(t: &[f64], x: &[f64], tq: f64, hint: &mut usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_natural_spline_is_exact_on_lines_and_recovers_a_sine_far_better_than_chords() {
+        // A line (uneven knots) is its own natural spline: second derivatives 0.
+        let t = [0.0, 0.3, 1.0, 1.2, 2.5];
+        let y: Vec<f64> = t.iter().map(|&t| 2.0 - 0.7 * t).collect();
+        let m = natural_spline(&t, &y).unwrap();
+        assert!(m.iter().all(|v| v.abs() < 1e-12), "{m:?}");
+        assert!((spline_at(&t, &y, &m, 2, 0.25) - (2.0 - 0.7 * 1.05)).abs() < 1e-12);
+        // Through the knots, and for a sine at 0.155 of the sampling rate (the top of a
+        // 1 kHz run's tyre-belt band) between them: a chord loses (1 - sinc²) ≈ 8 % of the
+        // amplitude at mid-interval; the natural spline's error is below 0.5 % of it away
+        // from the free ends (a cardinal cubic spline's response is flat to O((f/fs)^4)).
+        let fs = 1000.0;
+        let f = 155.0;
+        let t: Vec<f64> = (0..400).map(|k| k as f64 / fs).collect();
+        let sine = |t: f64| (2.0 * std::f64::consts::PI * f * t + 0.3).sin();
+        let y: Vec<f64> = t.iter().map(|&t| sine(t)).collect();
+        let m = natural_spline(&t, &y).unwrap();
+        let (mut e_spline, mut e_chord) = (0.0_f64, 0.0_f64);
+        for i in 50..350 {
+            assert!((spline_at(&t, &y, &m, i, 0.0) - y[i]).abs() < 1e-12);
+            for u in [0.25, 0.5, 0.75] {
+                let exact = sine(t[i] + u / fs);
+                e_spline = e_spline.max((spline_at(&t, &y, &m, i, u) - exact).abs());
+                e_chord = e_chord.max((y[i] + u * (y[i + 1] - y[i]) - exact).abs());
+            }
+        }
+        assert!(e_spline < 0.005, "spline max error {e_spline}");
+        assert!(e_chord > 0.05, "chord max error {e_chord}");
+        // Refused: unsorted knots, a non-finite value, lengths that differ.
+        assert!(natural_spline(&[0.0, 1.0, 1.0], &[0.0, 1.0, 2.0]).is_none());
+        assert!(natural_spline(&[0.0, 1.0], &[0.0, f64::NAN]).is_none());
+        assert!(natural_spline(&[0.0, 1.0], &[0.0]).is_none());
+    }
 
     #[test]
     fn the_cumulative_trapezoid_is_exact_on_a_line_and_uneven_steps() {

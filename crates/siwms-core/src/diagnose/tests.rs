@@ -177,13 +177,14 @@ fn a_road_measured_in_time_replays_as_well_as_its_road_file() {
     let df = diagnose(&cf, &opts).unwrap();
     let dz = diagnose(&cz, &opts).unwrap();
     assert_eq!(dz.report.status, "none", "{:?}", dz.report.localisation);
-    // Measured: az_axle 1.46× the file's NRMSE over these short runs, every other channel
-    // 1.03–1.08×.
+    // Measured: az_axle 1.26× the file's NRMSE over these short runs (1.46× before the
+    // column was resampled by its spline and the contact patch stretched over the body's
+    // travel, `road_stretch`), every other channel 0.95–1.05×.
     let mut worse = Vec::new();
     for (ch, g) in &df.report.gap_before.per_channel {
         let z = dz.report.gap_before.per_channel[ch].nrmse;
         eprintln!("{ch}: NRMSE road file {:.4}, road_z {z:.4}", g.nrmse);
-        let tol = if ch == "az_axle" { 1.6 } else { 1.15 };
+        let tol = if ch == "az_axle" { 1.35 } else { 1.15 };
         if z > tol * g.nrmse + 0.002 {
             worse.push(format!("{ch}: {z} against {}", g.nrmse));
         }
@@ -835,11 +836,22 @@ road = { file = "road_a.csv" }
             panic!("expected a measured road, got {:?}", run.road);
         };
         assert_eq!(file, "r1.csv:road_z");
-        assert_eq!(x.len(), 100);
+        // Resampled every 16.7/5 = 3.34 mm (≤ ROAD_Z_RESAMPLE_SPACING_M) between the 100
+        // samples; the spline of a ramp is the ramp, and every fifth point is a sample's.
+        assert_eq!(x.len(), 99 * 5 + 1);
         for (xi, zi) in x.iter().zip(z) {
             assert!((zi - 1e-3 * xi).abs() < 1e-12, "z {zi} at x {xi}");
         }
-        assert!((x[99] - 99.0 * 16.7e-3).abs() < 1e-9);
+        for k in 0..100 {
+            assert!(
+                (x[5 * k] - k as f64 * 16.7e-3).abs() < 1e-9,
+                "sample {k} at {}",
+                x[5 * k]
+            );
+        }
+        assert!(x
+            .windows(2)
+            .all(|w| (w[1] - w[0] - 16.7e-3 / 5.0).abs() < 1e-9));
         let i = c
             .issues
             .iter()

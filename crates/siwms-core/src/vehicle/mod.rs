@@ -275,6 +275,21 @@ pub struct Plant<'r> {
     pub road_follows_body: bool,
 }
 
+/// How far ahead on a road laid over the body's travel an element at a given offset from
+/// the contact looks (dimensionless, vx_s/vx_t with both at least 0.5 m/s, clamped to
+/// [0.5, 2]): such a profile holds at s_body(t) the elevation the ring met at t, so the road
+/// the ring will meet an offset ξ ahead lies where the body will be once the ring has rolled
+/// ξ, vx_s/vx_t·ξ ahead of the body (first order in the change of the hub's fore-aft
+/// deflection over the ξ/vx_t it takes). Under braking onset the ring moves back on the hub
+/// compliance at 1–3 m/s, 10–20 % of the speed; without the stretch the contact patch met a
+/// road shifted by millimetres there, and a null case showed it in the tyre-belt band of
+/// az_axle (docs/diagnosis.md §2). The road passes such elements at vx_s in profile
+/// coordinates (dP/ds·vx_s = dq/dx·vx_t).
+#[inline]
+fn road_stretch(vx_s: f64, vx_t: f64) -> f64 {
+    (vx_s.max(0.5) / vx_t.max(0.5)).clamp(0.5, 2.0)
+}
+
 impl<'r> Plant<'r> {
     /// Builds the plant of a validated configuration on `road`.
     pub fn new(cfg: &Config, road: &'r RoadProfile) -> Result<Self> {
@@ -366,7 +381,11 @@ impl<'r> Plant<'r> {
         let lambda_d = y[LAMBDA_D];
 
         // Vertical contact (Eqs 14-16).
-        let x_road = if self.road_follows_body { x_s } else { x_t };
+        let (x_road, v_road, stretch) = if self.road_follows_body {
+            (x_s, vx_s, road_stretch(vx_s, vx_t))
+        } else {
+            (x_t, vx_t, 1.0)
+        };
         let (q_cp, dq_cp) = self.road.height_slope(x_road);
         let coeffs = tire::residual_coefficients(p, w_t);
         let rho_r = q_cp - z_t + p.q_v1 * w_t * w_t;
@@ -393,7 +412,8 @@ impl<'r> Plant<'r> {
             q_cp,
             dq_cp,
             x_road,
-            vx_t,
+            v_road,
+            stretch,
             z_t - z_mr,
             vz_t - vz_mr,
             z_mr,
@@ -528,8 +548,11 @@ impl<'r> Plant<'r> {
 
     /// Sum of the radial-element forces (Eqs 24-26): `(F_tz, F_tx)` on the rotor, N.
     ///
-    /// `dz`, `dvz` are the ring-minus-rotor vertical displacement and velocity. The element
-    /// angles advance by a rotation recurrence (two `sin_cos` per call, not one per element).
+    /// `dz`, `dvz` are the ring-minus-rotor vertical displacement and velocity. The elements
+    /// look the road up at `x_road` + `stretch`·(their offset) and see it pass at `v_road`
+    /// (the ring's x_t, 1 and vx_t, except for a road that follows the body: [`road_stretch`]).
+    /// The element angles advance by a rotation recurrence (two `sin_cos` per call, not one per
+    /// element).
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn element_forces(
@@ -537,8 +560,9 @@ impl<'r> Plant<'r> {
         sigma_c: f64,
         q_cp: f64,
         dq_cp: f64,
-        x_t: f64,
-        vx_t: f64,
+        x_road: f64,
+        v_road: f64,
+        stretch: f64,
         dz: f64,
         dvz: f64,
         z_mr: f64,
@@ -554,16 +578,17 @@ impl<'r> Plant<'r> {
         // stiffness k_e = k_trd / Σcos²α can be applied once at the end.
         let (mut kz, mut cz, mut kx, mut cx) = (0.0, 0.0, 0.0, 0.0);
         for _ in 0..n {
-            let dis = x_t + geo.lever * s / c;
+            let dis = x_road + stretch * geo.lever * s / c;
             let (q_i, dq_i) = self.road.height_slope(dis);
             let (gamma, gamma_dot) = match self.options.tyre_rotor {
                 TyreRotor::RingRelativePlusLocalRoad => (
                     ((dz) + (q_i - q_cp)) * c,
-                    ((dvz) + (dq_i - dq_cp) * vx_t) * c,
+                    ((dvz) + (dq_i - dq_cp) * v_road) * c,
                 ),
-                TyreRotor::RadialSpringToRoad => {
-                    (p.r_t - (p.r_t + z_mr - q_i) / c, -(vz_mr - dq_i * vx_t) / c)
-                }
+                TyreRotor::RadialSpringToRoad => (
+                    p.r_t - (p.r_t + z_mr - q_i) / c,
+                    -(vz_mr - dq_i * v_road) / c,
+                ),
             };
             let spring = if gamma > 0.0 { gamma } else { 0.0 };
             kz += spring * c;
@@ -697,5 +722,25 @@ impl<'p, 'r> crate::integrate::OdeSystem<N> for PlantSystem<'p, 'r> {
             }
         }
         before != self.u
+    }
+}
+
+#[cfg(test)]
+mod road_stretch_tests {
+    use super::road_stretch;
+
+    #[test]
+    fn the_contact_patch_on_a_road_over_the_body_stretches_by_the_speed_ratio() {
+        // Ring and body together (cruise, steady braking): the patch as on the ring's road.
+        assert_eq!(road_stretch(16.0, 16.0), 1.0);
+        // Braking onset: the ring moves back on the hub at 2 m/s, so it meets the road
+        // 16/14 slower than the body passes over the profile.
+        assert!((road_stretch(16.0, 14.0) - 16.0 / 14.0).abs() < 1e-15);
+        // Standstill and creeping: no ratio of two noises.
+        assert_eq!(road_stretch(0.0, 0.0), 1.0);
+        assert_eq!(road_stretch(0.3, -0.2), 1.0);
+        // A locked-up or runaway ratio is clamped.
+        assert_eq!(road_stretch(30.0, 1.0), 2.0);
+        assert_eq!(road_stretch(1.0, 30.0), 0.5);
     }
 }
