@@ -2123,6 +2123,11 @@ fn loro(
         // effect.
         let mut fixed = hyp.run_columns(k);
         fixed.extend((0..hyp.n_nominal).filter(|q| !free_nominal.contains(q)));
+        // So do the parameters the joint fit left on a bound of their box (the active set):
+        // there the cost's gradient is not zero, and the unconstrained Newton step of a
+        // parameter the data barely curve (a dead time at 0 s, its prior centred at 20 ms)
+        // would jump it to its prior's centre.
+        fixed.extend(active_bounds(specs, &res.theta));
         for &q in &fixed {
             for c in 0..np {
                 hm[(q, c)] = 0.0;
@@ -2168,6 +2173,30 @@ fn loro(
         }
     }
     lo
+}
+
+/// Fraction of its half-width beyond which a parameter counts as on its bound (the fold's
+/// Newton step keeps the parameters strictly inside 0.999 of it).
+const ACTIVE_BOUND_FRACTION: f64 = 0.999;
+
+/// The parameters of `theta` on a bound of their box (within [`ACTIVE_BOUND_FRACTION`] of its
+/// half-width from the centre); an angle has no bound. The leave-one-run-out step holds them:
+/// at a constrained optimum the gradient is not zero, and a Newton step of an unconstrained
+/// quadratic is not the fit without the run. (Seed-2046 c011: the brake lag's dead time, fitted
+/// at 0 s beside a tone ring, was stepped to its prior's centre, 20 ms, in every fold: held-out
+/// ax_body 800× worse, and the tone ring, half of the case's truth, refused.)
+fn active_bounds(specs: &[CalSpec], theta: &[f64]) -> Vec<usize> {
+    specs
+        .iter()
+        .zip(theta)
+        .enumerate()
+        .filter(|(_, (sp, th))| {
+            !sp.periodic
+                && sp.bound > 0.0
+                && (*th - sp.center).abs() >= ACTIVE_BOUND_FRACTION * sp.bound
+        })
+        .map(|(q, _)| q)
+        .collect()
 }
 
 fn param_name(h: &Hyp, col: usize) -> String {
@@ -2798,6 +2827,30 @@ mod tests {
         assert!(!ch(0.20, 0.40).matches(claim, 0.02));
         assert!(!ch(0.50, 0.05).matches(claim, 0.02));
         assert!((ch(0.5, 0.2).margin(claim) - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_fold_step_holds_the_parameters_the_joint_fit_left_on_a_bound() {
+        let sp = |center: f64, bound: f64, periodic: bool| CalSpec {
+            center,
+            bound,
+            prior_sigma: bound,
+            start: center,
+            periodic,
+        };
+        // A dead time in [0, 40 ms] (centre 20 ms) fitted at 0; the same a hair inside; an
+        // angle at its half-period; a log-factor at its upper bound; one in the interior.
+        let specs = [
+            sp(0.02, 0.02, false),
+            sp(0.02, 0.02, false),
+            sp(0.0, std::f64::consts::PI, true),
+            sp(0.0, 0.5, false),
+            sp(0.0, 0.5, false),
+        ];
+        let theta = [4.9e-17, 0.002, std::f64::consts::PI, 0.5, -0.3];
+        assert_eq!(active_bounds(&specs, &theta), vec![0, 3]);
+        // A box of zero half-width has no bound to be on.
+        assert!(active_bounds(&[sp(0.1, 0.0, false)], &[0.1]).is_empty());
     }
 
     #[test]
