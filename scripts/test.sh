@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-step() { printf '\n=== %s ===\n' "$*"; }
+step() { printf '\n=== %s (at %d s) ===\n' "$*" "$SECONDS"; }
 
 step "toolchain"
 command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup) first" >&2; exit 1; }
@@ -69,4 +69,4 @@ fi
 bash scripts/build-web.sh   # installs the wasm target, wasm-bindgen-cli and web/node_modules if missing
 (cd web && npx vitest run)
 (cd web && node tests/e2e.mjs)
-
+echo "test command: all passed in $SECONDS s"

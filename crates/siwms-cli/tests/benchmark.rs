@@ -450,7 +450,12 @@ fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 
 /// One smoke case with 1 thread (scored), the same with 2 threads and a key altered after
 /// the diagnoses (refused): the cases and the seal are identical, the tampering is caught.
+///
+/// Two diagnoses of the null smoke case by the debug binary, about 7 minutes: a long test
+/// (`bash scripts/test-long.sh`); the test command seals and verifies a key in its release
+/// `benchmark diagnosis --smoke`.
 #[test]
+#[ignore = "long: two whole diagnoses, bash scripts/test-long.sh"]
 fn key_is_sealed_before_diagnosis_and_tampering_fails_the_run() {
     let a = tmp("a");
     let st = bin()

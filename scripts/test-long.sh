@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The long tests: the whole-case end-to-end diagnoses kept out of the README's test command
+# (which must stay under 30 minutes cold), and the benchmark's tampering test. About 20
+# minutes on two cores after the test command has built the test binaries; .ci/run runs it
+# after scripts/test.sh.
+# Usage: bash scripts/test-long.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup) first" >&2; exit 1; }
+printf '\n=== %s ===\n' "long tests: end-to-end diagnoses of generated cases"
+cargo test -p siwms-core --lib -- --ignored diagnose::tests::long::
+printf '\n=== %s ===\n' "long tests: a sealed benchmark key and its tampering caught (debug binary)"
+cargo test -p siwms-cli --test benchmark -- --ignored
