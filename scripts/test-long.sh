@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup) first" >&2; exit 1; }
-printf '\n=== %s ===\n' "long tests: end-to-end diagnoses of generated cases"
-cargo test -p siwms-core --lib -- --ignored diagnose::tests::long::
-printf '\n=== %s ===\n' "long tests: a sealed benchmark key and its tampering caught (debug binary)"
-cargo test -p siwms-cli --test benchmark -- --ignored
+printf '\n=== %s ===\n' "long tests: end-to-end diagnoses of generated cases, a benchmark key's tampering caught"
+# --workspace: the same test binaries as the test command's `cargo test --workspace` (with
+# -p siwms-core alone the library's features differ and it would be rebuilt).
+cargo test --workspace -- --ignored diagnose::tests::long:: key_is_sealed_before_diagnosis_and_tampering_fails_the_run

@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# The README's test command: installs what it needs (idempotently), then runs every test.
+# The README's test command: installs what it needs (idempotently), then runs the tests and
+# the smokes. The lints are scripts/lint.sh and the long tests scripts/test-long.sh (.ci/run
+# runs all three).
 # Usage: bash scripts/test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -8,14 +10,6 @@ step() { printf '\n=== %s (at %d s) ===\n' "$*" "$SECONDS"; }
 
 step "toolchain"
 command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup) first" >&2; exit 1; }
-rustup component list --installed 2>/dev/null | grep -q '^rustfmt' || rustup component add rustfmt
-rustup component list --installed 2>/dev/null | grep -q '^clippy' || rustup component add clippy
-
-step "format"
-cargo fmt --all -- --check
-
-step "clippy"
-cargo clippy --workspace --all-targets -- -D warnings
 
 step "tests"
 cargo test --workspace
