@@ -2,7 +2,7 @@
 //! (calibration, screening, hypothesis tests, bootstrap), one to fourteen minutes each in the
 //! test profile on two cores. They are `#[ignore]`d so that the README's test command stays
 //! under its 30-minute budget, and run by `bash scripts/test-long.sh` (which `.ci/run` calls
-//! after the test command): `cargo test -p siwms-core --lib -- --ignored diagnose::tests::long::`.
+//! after the test command): `cargo test --workspace -- --ignored diagnose::tests::long::`.
 //! Their assertions are unchanged; the test command keeps the whole pipeline end to end
 //! through its `diagnose` and `benchmark diagnosis --smoke` runs of the release binary.
 
