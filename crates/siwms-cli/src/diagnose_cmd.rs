@@ -10,21 +10,41 @@ use siwms_core::diagnose::sensors::OUTPUTS;
 use siwms_core::diagnose::signal::welch_psd;
 use siwms_core::diagnose::{diagnose, DiagnoseOptions, Diagnosis, PHASES};
 
-/// Runs the diagnosis of `case_dir` into `out`; `window_s` overrides the replay window,
-/// `no_calibration` skips the nominal calibration and `no_effects` the effect tests (part 2).
+/// The replay settings `diagnose` takes from its flags (None: the default).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ReplayFlags {
+    /// `--window`: window length of the multiple shooting, s.
+    pub window_s: Option<f64>,
+    /// `--step`: RK4 step of the replay, s.
+    pub step_s: Option<f64>,
+}
+
+/// Runs the diagnosis of `case_dir` into `out`; `replay` overrides the replay window and
+/// step, `no_calibration` skips the nominal calibration and `no_effects` the effect tests
+/// (part 2). Bad flags are refused before the case is read, naming the flag.
 pub fn diagnose_cmd(
     case_dir: &Path,
     out: &Path,
-    window_s: Option<f64>,
+    replay: ReplayFlags,
     no_calibration: bool,
     no_effects: bool,
 ) -> Result<()> {
     let t0 = std::time::Instant::now();
-    let case = load_case(case_dir)?;
     let mut opts = DiagnoseOptions::default();
-    if let Some(w) = window_s {
+    if let Some(w) = replay.window_s {
         opts.replay.window_s = w;
     }
+    if let Some(s) = replay.step_s {
+        opts.replay.dt = s;
+    }
+    if let Err(e) = opts.replay.validate() {
+        let flag = match &e {
+            siwms_core::Error::OutOfRange { key, .. } if key == "replay.dt" => "--step",
+            _ => "--window",
+        };
+        return Err(anyhow!("{flag}: {e}"));
+    }
+    let case = load_case(case_dir)?;
     if no_calibration {
         opts.calibrate.clear();
     }

@@ -71,6 +71,9 @@ struct DiagnoseArgs {
     /// Replay window length, s (default 0.2).
     #[arg(long)]
     window: Option<f64>,
+    /// RK4 step of the replay, s (default 2e-4; never longer than one sample interval).
+    #[arg(long, value_name = "S")]
+    step: Option<f64>,
     /// Skip the nominal calibration.
     #[arg(long)]
     no_calibration: bool,
@@ -151,7 +154,11 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sensitivity(a) => sensitivity::run(a),
         Command::Merge(a) => merge::run(a),
         Command::Diagnose(a) => {
-            diagnose_cmd::diagnose_cmd(&a.case, &a.out, a.window, a.no_calibration, a.no_effects)
+            let replay = diagnose_cmd::ReplayFlags {
+                window_s: a.window,
+                step_s: a.step,
+            };
+            diagnose_cmd::diagnose_cmd(&a.case, &a.out, replay, a.no_calibration, a.no_effects)
         }
         Command::MakeCase(a) => make_case::make_case(&a.config, &a.out),
         Command::Benchmark(a) => benchmark::run(a),

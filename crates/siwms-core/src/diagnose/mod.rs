@@ -930,8 +930,7 @@ pub(crate) fn analyse_run_with(
         Some(fl) => {
             let sv = fl.get("v_vehicle").map_or(0.0, |f| f.rms);
             let sw = fl.get("omega_wheel").map_or(0.0, |f| f.rms);
-            let mut o2 = opts.replay;
-            o2.dt = opts.replay.dt / 2.0;
+            let mut o2 = opts.replay.refined();
             o2.reset_jitter = Some((sv, sw, 0xF100_u64 ^ run.id.len() as u64));
             // The refined model: half the step and twice the tyre elements (numerical
             // model-form error is not a gap the diagnosis can name).
@@ -1217,7 +1216,7 @@ fn model_form_shift(
     let mut fine = case.clone();
     fine.config.tire.n_tr = (fine.config.tire.n_tr * 2.0).min(400.0);
     let mut o2 = opts.clone();
-    o2.replay.dt = opts.replay.dt / 2.0;
+    o2.replay = opts.replay.refined();
     // The resets take v and ω from noisy measurements: that noise enters the model, not the
     // residual, and the Gauss–Newton σ cannot see it. A second realisation of it (as in the
     // replay floor) is part of the shift.
@@ -1794,6 +1793,7 @@ fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) 
 /// Runs the whole diagnosis of a case: where the gap lies, which effect causes it, how far it
 /// shrinks.
 pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
+    opts.replay.validate()?;
     // 1. Noise floors and the nominal calibration (on the case with the initial states of
     // its runs without a road history estimated).
     let (prepared, (floors, cal, factors)) = prepare(case, opts)?;
@@ -1885,6 +1885,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     let mut replay_info = BTreeMap::new();
     replay_info.insert("window_s".into(), opts.replay.window_s);
     replay_info.insert("dt".into(), opts.replay.dt);
+    replay_info.insert("max_step_samples".into(), opts.replay.max_step_samples);
     replay_info.insert("t_pre".into(), opts.replay.t_pre);
     replay_info.insert("sig_ratio".into(), opts.sig_ratio);
     replay_info.insert("min_share".into(), opts.min_share);

@@ -109,8 +109,12 @@ impl CalParam {
 pub struct ReplayOptions {
     /// Window length of the multiple shooting, s.
     pub window_s: f64,
-    /// RK4 step of the diagnosed model, s.
+    /// RK4 step of the diagnosed model, s (at most [`max_step_samples`](Self::max_step_samples)
+    /// sample intervals: [`step`](Self::step)).
     pub dt: f64,
+    /// Longest step as a multiple of the run's median sample interval (-): the step never
+    /// spans more than this many samples of the measured inputs.
+    pub max_step_samples: f64,
     /// Pre-roll over the measured road before t = 0, s (shortened to the road available).
     pub t_pre: f64,
     /// Brake command above which the brake is considered applied, N·m.
@@ -122,11 +126,74 @@ pub struct ReplayOptions {
     pub reset_slip: bool,
 }
 
+impl ReplayOptions {
+    /// The RK4 step for a run sampled at the times `t` (s): [`dt`](Self::dt), shortened to
+    /// [`max_step_samples`](Self::max_step_samples) median sample intervals.
+    pub fn step(&self, t: &[f64]) -> f64 {
+        let dt_m = super::median_dt(t);
+        if dt_m.is_finite() && dt_m > 0.0 {
+            self.dt.min(self.max_step_samples * dt_m)
+        } else {
+            self.dt
+        }
+    }
+
+    /// Checks the settings; errors name the `replay.*` field, its range and the default.
+    pub fn validate(&self) -> Result<()> {
+        let check = |key: &str, value: f64, min: f64, max: f64, unit: &str, hint: &str| {
+            if value.is_finite() && (min..=max).contains(&value) {
+                Ok(())
+            } else {
+                Err(crate::Error::OutOfRange {
+                    key: key.into(),
+                    value,
+                    min,
+                    max,
+                    unit: unit.into(),
+                    hint: hint.into(),
+                })
+            }
+        };
+        check(
+            "replay.window_s",
+            self.window_s,
+            1e-3,
+            10.0,
+            "s",
+            "default 0.2",
+        )?;
+        check("replay.dt", self.dt, 1e-6, 1e-3, "s", "default 2e-4")?;
+        check(
+            "replay.max_step_samples",
+            self.max_step_samples,
+            1e-3,
+            10.0,
+            "1",
+            "default 1",
+        )?;
+        check("replay.t_pre", self.t_pre, 0.0, 10.0, "s", "default 0.5")?;
+        Ok(())
+    }
+
+    /// The same options with half the step (the refined model of the replay floor).
+    pub fn refined(&self) -> Self {
+        Self {
+            dt: 0.5 * self.dt,
+            max_step_samples: 0.5 * self.max_step_samples,
+            ..*self
+        }
+    }
+}
+
 impl Default for ReplayOptions {
     fn default() -> Self {
         Self {
             window_s: 0.2,
-            dt: 1e-4,
+            // 2e-4 s: 5 steps per sample at 1 kHz, ωΔt ≤ 0.35 for the fastest mode (the
+            // rotor on its bearing, 281 Hz); 1e-4 s gave the same diagnoses at 1.5× the time
+            // (docs/diagnosis.md §2 "Step").
+            dt: 2e-4,
+            max_step_samples: 1.0,
             t_pre: 0.5,
             brake_on_nm: 5.0,
             reset_jitter: None,
@@ -439,7 +506,8 @@ pub fn replay_with(
     effects: &[EffectValue],
     opts: &ReplayOptions,
 ) -> Result<SimOutputs> {
-    let cfg = run_config(base, run, factors, opts.dt);
+    let dt = opts.step(run.t());
+    let cfg = run_config(base, run, factors, dt);
     let mut road = run_road(&cfg, run)?;
     if let Some(e) = effects.iter().find(|e| e.id == EffectId::RoadEnveloping) {
         if matches!(run.road, RunRoad::Measured { .. }) {
@@ -484,7 +552,7 @@ pub fn replay_with(
         plant.bearing_sag,
         cfg.motor.params.l_g,
     )
-    .resolved_at(opts.dt);
+    .resolved_at(dt);
     let n = t.len();
     // Travelled distance ∫v dt (trapezoid) from t[0].
     let s_m = cumulative_trapezoid(t, v_m);
@@ -505,7 +573,7 @@ pub fn replay_with(
         },
         drive_always: run.manoeuvre == Manoeuvre::ConstantSpeed,
     };
-    let method = Method::Rk4 { dt: opts.dt };
+    let method = Method::Rk4 { dt };
     // Pre-roll over the road behind x = 0.
     let mut y = augmented(&ic.y0);
     let t_pre = opts

@@ -107,6 +107,51 @@ fn print_report(r: &Report) {
     }
 }
 
+/// The replay's step (`ReplayOptions::dt`, 2e-4 s) is converged for the diagnosis: against
+/// half the step, every output channel moves by a small fraction of its sensor noise (RMS over
+/// each run of this small case; the replay floor compares with that refined model anyway), and
+/// the step is never longer than one sample interval.
+#[test]
+fn the_replay_step_is_converged_below_the_sensor_noise() {
+    let (c, _) = case_from(&small_case_toml(""));
+    let o = replay::ReplayOptions::default();
+    let (mut worst, mut worst_fine): (f64, f64) = (0.0, 0.0);
+    for run in &c.runs {
+        assert_eq!(o.step(run.t()), o.dt);
+        let a = replay::replay(&c.config, run, &[], &o).unwrap();
+        let b = replay::replay(&c.config, run, &[], &o.refined()).unwrap();
+        let f = replay::replay(&c.config, run, &[], &o.refined().refined()).unwrap();
+        for (k, ch) in sensors::OUTPUTS.iter().enumerate() {
+            let noise = c.sensor(ch).noise_rms.expect("every channel has its noise");
+            let rms = |x: &[f64], y: &[f64]| {
+                let d2: f64 = x.iter().zip(y).map(|(p, q)| (p - q).powi(2)).sum();
+                (d2 / x.len() as f64).sqrt() / noise
+            };
+            let (r, r_fine) = (rms(&a.ch[k], &b.ch[k]), rms(&b.ch[k], &f.ch[k]));
+            eprintln!(
+                "{} {ch}: RMS(dt − dt/2) {r:.2e}, RMS(dt/2 − dt/4) {r_fine:.2e} × noise",
+                run.id
+            );
+            worst = worst.max(r);
+            worst_fine = worst_fine.max(r_fine);
+        }
+    }
+    // Measured: 0.12 × noise at most (az_axle of the wet stop), 1.5 % of the noise energy
+    // against the significance threshold of 16 × it. Halving the step again halves the
+    // largest difference (0.063): first order, not RK4's fourth, because the road is linear
+    // between its nodes and the elements see its slope step at every node they cross (a
+    // right-hand side discontinuous every few mm of travel).
+    assert!(worst < 0.25, "step not converged: {worst:.3} × noise");
+    assert!(
+        worst_fine < 0.7 * worst,
+        "not converging: {worst_fine:.3e} against {worst:.3e}"
+    );
+    // At 10 kHz the step is one sample interval; the refined options halve it.
+    let t: Vec<f64> = (0..100).map(|i| i as f64 * 1e-4).collect();
+    assert!((o.step(&t) - 1e-4).abs() < 1e-15);
+    assert!((o.refined().step(&t) - 0.5e-4).abs() < 1e-15);
+}
+
 /// The same null case with its roads as `road_z` columns (the declared road only its ISO
 /// class) replays as well as with its road files: the column met at the time it was
 /// measured, the initial state estimated (no road behind x = 0).
