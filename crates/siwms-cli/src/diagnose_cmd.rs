@@ -39,10 +39,11 @@ pub fn diagnose_cmd(
     }
     if let Err(e) = opts.replay.validate() {
         let flag = match &e {
-            siwms_core::Error::OutOfRange { key, .. } if key == "replay.dt" => "--step",
-            _ => "--window",
+            siwms_core::Error::OutOfRange { key, .. } if key == "replay.dt" => "--step: ",
+            siwms_core::Error::OutOfRange { key, .. } if key == "replay.window_s" => "--window: ",
+            _ => "",
         };
-        return Err(anyhow!("{flag}: {e}"));
+        return Err(anyhow!("{flag}{e}"));
     }
     let case = load_case(case_dir)?;
     if no_calibration {

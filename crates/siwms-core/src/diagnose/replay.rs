@@ -19,7 +19,7 @@ use super::effects::{self, EffectId, EffectValue, PlantAddons};
 use super::reader::{Manoeuvre, RunData, RunRoad};
 use super::signal::{cumulative_trapezoid, interp};
 use crate::integrate::{self, Method, OdeSystem, StepView};
-use crate::params::{Config, MotorMode, RoadClass};
+use crate::params::{Config, MotorMode, ParamInfo, RoadClass};
 use crate::road::RoadProfile;
 use crate::simulate::build_road;
 use crate::vehicle::{idx, ExtraForces, Phase, Plant, N};
@@ -127,6 +127,32 @@ pub struct ReplayOptions {
 }
 
 impl ReplayOptions {
+    /// Default and valid range of `window_s`, `dt`, `max_step_samples` and `t_pre`, in that
+    /// order (the defaults of [`Default`]).
+    pub const LIMITS: [ParamInfo; 4] = [
+        replay_param(
+            "window_s",
+            "s",
+            0.2,
+            1e-3,
+            10.0,
+            "window of the multiple shooting",
+        ),
+        // 2e-4 s: 5 steps per sample at 1 kHz, ωΔt ≤ 0.35 for the fastest mode (the rotor on
+        // its bearing, 281 Hz); 1e-4 s gave the same diagnoses at 1.5× the time
+        // (docs/diagnosis.md §2 "Step").
+        replay_param("dt", "s", 2e-4, 1e-6, 1e-3, "RK4 step of the replay"),
+        replay_param(
+            "max_step_samples",
+            "1",
+            1.0,
+            1e-3,
+            10.0,
+            "longest step in samples",
+        ),
+        replay_param("t_pre", "s", 0.5, 0.0, 10.0, "pre-roll before t = 0"),
+    ];
+
     /// The RK4 step for a run sampled at the times `t` (s): [`dt`](Self::dt), shortened to
     /// [`max_step_samples`](Self::max_step_samples) median sample intervals.
     pub fn step(&self, t: &[f64]) -> f64 {
@@ -138,40 +164,13 @@ impl ReplayOptions {
         }
     }
 
-    /// Checks the settings; errors name the `replay.*` field, its range and the default.
+    /// Checks the settings against [`LIMITS`](Self::LIMITS); the error names the
+    /// `replay.*` field, its range and its default.
     pub fn validate(&self) -> Result<()> {
-        let check = |key: &str, value: f64, min: f64, max: f64, unit: &str, hint: &str| {
-            if value.is_finite() && (min..=max).contains(&value) {
-                Ok(())
-            } else {
-                Err(crate::Error::OutOfRange {
-                    key: key.into(),
-                    value,
-                    min,
-                    max,
-                    unit: unit.into(),
-                    hint: hint.into(),
-                })
-            }
-        };
-        check(
-            "replay.window_s",
-            self.window_s,
-            1e-3,
-            10.0,
-            "s",
-            "default 0.2",
-        )?;
-        check("replay.dt", self.dt, 1e-6, 1e-3, "s", "default 2e-4")?;
-        check(
-            "replay.max_step_samples",
-            self.max_step_samples,
-            1e-3,
-            10.0,
-            "1",
-            "default 1",
-        )?;
-        check("replay.t_pre", self.t_pre, 0.0, 10.0, "s", "default 0.5")?;
+        let values = [self.window_s, self.dt, self.max_step_samples, self.t_pre];
+        for (info, v) in Self::LIMITS.iter().zip(values) {
+            info.check("replay", v)?;
+        }
         Ok(())
     }
 
@@ -185,16 +184,35 @@ impl ReplayOptions {
     }
 }
 
+/// A [`ReplayOptions::LIMITS`] entry.
+const fn replay_param(
+    key: &'static str,
+    unit: &'static str,
+    default: f64,
+    min: f64,
+    max: f64,
+    doc: &'static str,
+) -> ParamInfo {
+    ParamInfo {
+        key,
+        symbol: key,
+        unit,
+        default,
+        min,
+        max,
+        source: "docs/diagnosis.md §2",
+        doc,
+    }
+}
+
 impl Default for ReplayOptions {
     fn default() -> Self {
+        let [window, dt, max_step, t_pre] = Self::LIMITS;
         Self {
-            window_s: 0.2,
-            // 2e-4 s: 5 steps per sample at 1 kHz, ωΔt ≤ 0.35 for the fastest mode (the
-            // rotor on its bearing, 281 Hz); 1e-4 s gave the same diagnoses at 1.5× the time
-            // (docs/diagnosis.md §2 "Step").
-            dt: 2e-4,
-            max_step_samples: 1.0,
-            t_pre: 0.5,
+            window_s: window.default,
+            dt: dt.default,
+            max_step_samples: max_step.default,
+            t_pre: t_pre.default,
             brake_on_nm: 5.0,
             reset_jitter: None,
             reset_slip: true,
