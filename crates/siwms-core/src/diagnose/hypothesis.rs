@@ -1437,6 +1437,7 @@ pub(crate) fn test_effects(
                 evidence.insert("folds_improved_robust".into(), lo.folds_robust[1] as f64);
                 evidence.insert("folds".into(), lo.folds as f64);
                 evidence.insert("folds_active".into(), lo.folds_active as f64);
+                evidence.insert("fold_shortfall_share".into(), lo.shortfall);
                 if let Some(k) = split {
                     evidence.insert("heldout_blocks_of_run".into(), k as f64);
                 }
@@ -1816,6 +1817,10 @@ struct Loro {
     folds_active: usize,
     /// Folds in all.
     folds: usize,
+    /// Share of the joint fit's own remaining Newton step the folds took (1: the whole step,
+    /// the real cost confirmed it; 0: none, the joint fit is the optimum the folds start
+    /// from). See [`shortfall_share`].
+    shortfall: f64,
     /// Per output channel, over the folds: Σ before², Σ after², Σ (after − before)².
     chan: [[f64; 3]; 7],
     /// Per output channel: samples summed in `chan`.
@@ -2073,6 +2078,21 @@ fn loro(
     for (q, sp) in specs.iter().enumerate() {
         g_full[q] += (res.theta[q] - sp.center) / (sp.prior_sigma * sp.prior_sigma);
     }
+    let frozen: Vec<usize> = (0..hyp.n_nominal)
+        .filter(|q| !free_nominal.contains(q))
+        .chain(active_bounds(specs, &res.theta))
+        .collect();
+    let data_sse = |th: &[f64]| fitter.resid(&hyp.unpack(nominal, th)).ok().map(|r| sse(&r));
+    lo.shortfall = shortfall_share(
+        &data_sse,
+        &res.theta,
+        &res.residual,
+        specs,
+        &jtj,
+        &g_full,
+        &frozen,
+    );
+    g_full *= lo.shortfall;
     let mut folds: Vec<(usize, Option<u8>)> = Vec::new();
     for k in 0..n_runs {
         if scored.is_some_and(|sc| !sc.contains(&k)) {
@@ -2105,9 +2125,11 @@ fn loro(
             ),
         };
         let rk = &rk[..];
-        // H_{−k} = JᵀJ − J_kᵀJ_k + prior and g_{−k} = Jᵀr + prior gradient − J_kᵀ r_k:
-        // a Newton step to the optimum of the fit without run k (exact for a
-        // linear model, and right even when the joint fit stopped short of its optimum).
+        // H_{−k} = JᵀJ − J_kᵀJ_k + prior and g_{−k} = α·(Jᵀr + prior gradient) − J_kᵀ r_k:
+        // a Newton step to the optimum of the fit without run k (exact for a linear model).
+        // α is the share of the joint fit's own remaining step that the real cost confirmed
+        // ([`shortfall_share`]); with α = 0 the joint fit is taken as the optimum and the step
+        // removes run k's influence only.
         let jktjk = jk.transpose() * &jk;
         hm += &jtj - jktjk;
         for q in 0..np {
@@ -2121,13 +2143,12 @@ fn loro(
         // run that alone pins one of them (e.g. the only run on a surface for the
         // friction scale) extrapolates that run badly for reasons unrelated to the
         // effect.
+        // So do the parameters the joint fit left on a bound of their box (the active set, in
+        // `frozen`): there the cost's gradient is not zero, and the unconstrained Newton step
+        // of a parameter the data barely curve (a dead time at 0 s, its prior centred at
+        // 20 ms) would jump it to its prior's centre.
         let mut fixed = hyp.run_columns(k);
-        fixed.extend((0..hyp.n_nominal).filter(|q| !free_nominal.contains(q)));
-        // So do the parameters the joint fit left on a bound of their box (the active set):
-        // there the cost's gradient is not zero, and the unconstrained Newton step of a
-        // parameter the data barely curve (a dead time at 0 s, its prior centred at 20 ms)
-        // would jump it to its prior's centre.
-        fixed.extend(active_bounds(specs, &res.theta));
+        fixed.extend(frozen.iter().copied());
         for &q in &fixed {
             for c in 0..np {
                 hm[(q, c)] = 0.0;
@@ -2139,15 +2160,7 @@ fn loro(
         let Some(inv) = hm.try_inverse() else {
             continue;
         };
-        let dtheta = -(inv * g);
-        let mut th: Vec<f64> = res.theta.clone();
-        for q in 0..np {
-            let sp = &specs[q];
-            th[q] += dtheta[q];
-            if !sp.periodic {
-                th[q] = th[q].clamp(sp.center - 0.999 * sp.bound, sp.center + 0.999 * sp.bound);
-            }
-        }
+        let th = stepped(specs, &res.theta, &(-(inv * g)));
         let m_k = hyp.unpack(nominal, &th);
         let Ok(after) = fitter.run_resid(k, &m_k) else {
             continue;
@@ -2173,6 +2186,108 @@ fn loro(
         }
     }
     lo
+}
+
+/// Shares of the joint fit's remaining Newton step tried by [`shortfall_share`], longest
+/// first.
+const SHORTFALL_SHARES: [f64; 3] = [1.0, 0.5, 0.25];
+
+/// Predicted decrease of the joint cost, as a fraction of the cost, below which the joint fit
+/// counts as at its optimum (no replay is spent on [`shortfall_share`]).
+const SHORTFALL_NEGLIGIBLE: f64 = 1e-9;
+
+/// Smallest ratio of the actual to the predicted decrease of the joint cost for which the
+/// quadratic model of the cost counts as adequate along the joint fit's remaining step (the
+/// trust-region test of Nocedal & Wright, *Numerical Optimization*, Alg. 4.1, η = 1/4).
+const SHORTFALL_RHO_MIN: f64 = 0.25;
+
+/// How much of its own remaining Newton step, Δ = −H⁻¹g at the joint fit `res` (H = JᵀJ +
+/// prior, `g_full` the penalised cost's half-gradient at `theta` whose data residuals are
+/// `residual`, parameters in `frozen` held), the real
+/// cost confirms: the largest share α of [`SHORTFALL_SHARES`] for which the penalised cost
+/// `data_sse(θ)` + Σ((θ − c)/σ)² at θ + α·Δ (`data_sse`: Σr² replayed on all runs, None when
+/// the model fails there) falls by at least [`SHORTFALL_RHO_MIN`] of the quadratic model's
+/// prediction α(2 − α)·ΔᵀHΔ; 0 when none does, or when the fit is at its optimum (Δ = 0).
+///
+/// Why: the fold step of [`loro`] starts from the joint fit, and its gradient there is the
+/// joint fit's own gradient less run k's share. When the fit stopped on a shelf of a rugged
+/// cost (the ABS replay's; the polish of `calibrate` exists for it), that gradient is not
+/// zero, the Gauss–Newton model of the cost says the optimum lies further on, and every fold
+/// takes that step in addition to its own. Seed-2047 c011 (a 71× damper asymmetry): every
+/// fold moved the knee from the fit's 0.30 m/s to 0.46–0.57 m/s, one fold made v, ω and ax
+/// 3.5–6.2× worse, and the held-out shrink was 0.016 although the vertical channels gained
+/// 5×. Only the real cost can say whether the model holds there; one replay of the runs per
+/// share tried decides it (the joint fit itself replays them (n + 1) times per iteration).
+fn shortfall_share(
+    data_sse: &dyn Fn(&[f64]) -> Option<f64>,
+    theta: &[f64],
+    residual: &[f64],
+    specs: &[CalSpec],
+    jtj: &DMatrix<f64>,
+    g_full: &DVector<f64>,
+    frozen: &[usize],
+) -> f64 {
+    let np = specs.len();
+    let mut hm = jtj.clone();
+    for (q, sp) in specs.iter().enumerate() {
+        hm[(q, q)] += 1.0 / (sp.prior_sigma * sp.prior_sigma);
+    }
+    let mut g = g_full.clone();
+    for &q in frozen {
+        for c in 0..np {
+            hm[(q, c)] = 0.0;
+            hm[(c, q)] = 0.0;
+        }
+        hm[(q, q)] = 1.0;
+        g[q] = 0.0;
+    }
+    let Some(inv) = hm.clone().try_inverse() else {
+        return 0.0;
+    };
+    let d = -(inv * &g);
+    let curvature = d.dot(&(&hm * &d));
+    let prior = |th: &[f64]| -> f64 {
+        th.iter()
+            .zip(specs)
+            .map(|(t, s)| ((t - s.center) / s.prior_sigma).powi(2))
+            .sum()
+    };
+    let c0 = super::signal::energy(residual) + prior(theta);
+    // A converged fit: the whole step would gain less than the rounding of the cost's sum.
+    if !(curvature.is_finite() && curvature > SHORTFALL_NEGLIGIBLE * c0) {
+        return 0.0;
+    }
+    for alpha in SHORTFALL_SHARES {
+        let th = stepped(specs, theta, &(&d * alpha));
+        let Some(e) = data_sse(&th) else {
+            continue;
+        };
+        let actual = c0 - (e + prior(&th));
+        let predicted = alpha * (2.0 - alpha) * curvature;
+        if actual >= SHORTFALL_RHO_MIN * predicted {
+            return alpha;
+        }
+    }
+    0.0
+}
+
+/// `theta` + `dtheta`, each bounded parameter kept strictly inside
+/// [`ACTIVE_BOUND_FRACTION`] of its box's half-width.
+fn stepped(specs: &[CalSpec], theta: &[f64], dtheta: &DVector<f64>) -> Vec<f64> {
+    specs
+        .iter()
+        .zip(theta)
+        .enumerate()
+        .map(|(q, (sp, t))| {
+            let x = t + dtheta[q];
+            if sp.periodic {
+                x
+            } else {
+                let h = ACTIVE_BOUND_FRACTION * sp.bound;
+                x.clamp(sp.center - h, sp.center + h)
+            }
+        })
+        .collect()
 }
 
 /// Fraction of its half-width beyond which a parameter counts as on its bound (the fold's
@@ -2851,6 +2966,102 @@ mod tests {
         assert_eq!(active_bounds(&specs, &theta), vec![0, 3]);
         // A box of zero half-width has no bound to be on.
         assert!(active_bounds(&[sp(0.1, 0.0, false)], &[0.1]).is_empty());
+    }
+
+    #[test]
+    fn the_fold_step_takes_only_the_share_of_the_joint_shortfall_the_real_cost_confirms() {
+        // Linear least squares r(θ) = Aθ − b (60 rows, 3 unknowns, a weak prior), its fit
+        // stopped short at θ0; the third unknown is frozen (held by the fold step).
+        let n = 60;
+        let a = DMatrix::from_fn(n, 3, |i, c| {
+            ((i * (c + 2)) as f64 * 0.37).sin() + 0.2 * c as f64
+        });
+        let truth = DVector::from_vec(vec![0.3, -0.2, 0.1]);
+        let b = &a * &truth + DVector::from_fn(n, |i, _| 0.01 * ((i * 7 % 11) as f64 - 5.0));
+        let specs = vec![
+            CalSpec {
+                center: 0.0,
+                bound: 2.0,
+                prior_sigma: 10.0,
+                start: 0.0,
+                periodic: false,
+            };
+            3
+        ];
+        let theta0 = vec![0.1, 0.05, 0.0];
+        let resid = |th: &[f64]| &a * DVector::from_column_slice(th) - &b;
+        let r0 = resid(&theta0);
+        let jtj = a.transpose() * &a;
+        let mut g = a.transpose() * &r0;
+        for q in 0..3 {
+            g[q] += theta0[q] / 100.0;
+        }
+        let frozen = [2usize];
+        // The free block's Newton step and its predicted decrease of Σr² + prior.
+        let mut h2 = jtj.fixed_view::<2, 2>(0, 0).into_owned();
+        h2[(0, 0)] += 0.01;
+        h2[(1, 1)] += 0.01;
+        let d2 = -(h2.try_inverse().unwrap() * g.fixed_rows::<2>(0));
+        let q = d2.dot(&(h2 * d2));
+        let lin = |th: &[f64]| Some(resid(th).norm_squared());
+        let called = std::cell::RefCell::new(Vec::<Vec<f64>>::new());
+        let record = |th: &[f64]| {
+            called.borrow_mut().push(th.to_vec());
+            lin(th)
+        };
+        // The quadratic model is exact: the whole step, and the frozen unknown stays put.
+        let share = shortfall_share(&record, &theta0, r0.as_slice(), &specs, &jtj, &g, &frozen);
+        assert_eq!(share, 1.0);
+        let th1 = called.borrow()[0].clone();
+        assert_eq!(th1[2], theta0[2]);
+        assert!(
+            (th1[0] - theta0[0] - d2[0]).abs() < 1e-9 && (th1[1] - theta0[1] - d2[1]).abs() < 1e-9
+        );
+        // The real cost rises along the step by K·|θ − θ0|² on top of the model, so a share α
+        // keeps ρ = 1 − (K|Δ|²/q)·α/(2 − α) of its predicted decrease α(2 − α)q. K|Δ|² = 1.5 q:
+        // the whole step ρ = −0.5, half of it ρ = 0.5.
+        let d_norm2 = d2.norm_squared();
+        let t0 = theta0.as_slice();
+        let bumped = |kq: f64| {
+            let k = kq * q / d_norm2;
+            move |th: &[f64]| {
+                let dx: f64 = th.iter().zip(t0).map(|(x, y)| (x - y).powi(2)).sum();
+                lin(th).map(|e| e + k * dx)
+            }
+        };
+        let at = |f: &dyn Fn(&[f64]) -> Option<f64>| {
+            shortfall_share(f, &theta0, r0.as_slice(), &specs, &jtj, &g, &frozen)
+        };
+        assert_eq!(at(&bumped(1.5)), 0.5);
+        // K|Δ|² = 4 q: half the step ρ = −0.33, a quarter ρ = 0.43.
+        assert_eq!(at(&bumped(4.0)), 0.25);
+        // K|Δ|² = 10 q: no share keeps a quarter of its prediction (a quarter ρ = −0.43); the
+        // fold step then removes
+        // the held-out run's influence only.
+        assert_eq!(at(&bumped(10.0)), 0.0);
+        // A model that fails wherever it is moved confirms nothing.
+        assert_eq!(at(&|_: &[f64]| None), 0.0);
+        // At the fit's optimum there is no shortfall to take, and nothing is replayed.
+        let mut opt = theta0.clone();
+        opt[0] += d2[0];
+        opt[1] += d2[1];
+        let r_opt = resid(&opt);
+        let mut g_opt = a.transpose() * &r_opt;
+        for q in 0..3 {
+            g_opt[q] += opt[q] / 100.0;
+        }
+        called.borrow_mut().clear();
+        let share = shortfall_share(
+            &record,
+            &opt,
+            r_opt.as_slice(),
+            &specs,
+            &jtj,
+            &g_opt,
+            &frozen,
+        );
+        assert_eq!(share, 0.0);
+        assert!(called.borrow().is_empty());
     }
 
     #[test]
