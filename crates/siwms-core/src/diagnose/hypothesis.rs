@@ -1237,6 +1237,13 @@ pub(crate) fn test_effects(
                 let Some((mut e1, mut res, mut specs)) = fit else {
                     continue;
                 };
+                // A fit that stopped short is continued while the real cost confirms its
+                // remaining step (before the shape check below, which then judges where it ends).
+                if grid.is_none() {
+                    if let Some((e, r)) = continue_fit(&f, &res, &specs, hyp.n_nominal, &cal) {
+                        (e1, res) = (e, r);
+                    }
+                }
                 // A shape parameter fitted at an extreme of its range (a damper flattened to
                 // nothing beyond its knee): the effect is fitted again in its simplest form, its
                 // shape parameters held at their screened values, and tested in that form. An
@@ -2227,6 +2234,29 @@ fn shortfall_share(
     g_full: &DVector<f64>,
     frozen: &[usize],
 ) -> f64 {
+    shortfall(data_sse, theta, residual, specs, jtj, g_full, frozen).map_or(0.0, |s| s.share)
+}
+
+/// The confirmed share of a fit's remaining Newton step ([`shortfall_share`]) and the point
+/// it leads to.
+#[derive(Debug, Clone, PartialEq)]
+struct Shortfall {
+    /// α, one of [`SHORTFALL_SHARES`].
+    share: f64,
+    /// θ + α·Δ, inside the box.
+    theta: Vec<f64>,
+}
+
+/// [`shortfall_share`] with the point it confirmed; None where it confirms none.
+fn shortfall(
+    data_sse: &dyn Fn(&[f64]) -> Option<f64>,
+    theta: &[f64],
+    residual: &[f64],
+    specs: &[CalSpec],
+    jtj: &DMatrix<f64>,
+    g_full: &DVector<f64>,
+    frozen: &[usize],
+) -> Option<Shortfall> {
     let np = specs.len();
     let mut hm = jtj.clone();
     for (q, sp) in specs.iter().enumerate() {
@@ -2241,9 +2271,7 @@ fn shortfall_share(
         hm[(q, q)] = 1.0;
         g[q] = 0.0;
     }
-    let Some(inv) = hm.clone().try_inverse() else {
-        return 0.0;
-    };
+    let inv = hm.clone().try_inverse()?;
     let d = -(inv * &g);
     let curvature = d.dot(&(&hm * &d));
     let prior = |th: &[f64]| -> f64 {
@@ -2255,7 +2283,7 @@ fn shortfall_share(
     let c0 = super::signal::energy(residual) + prior(theta);
     // A converged fit: the whole step would gain less than the rounding of the cost's sum.
     if !(curvature.is_finite() && curvature > SHORTFALL_NEGLIGIBLE * c0) {
-        return 0.0;
+        return None;
     }
     for alpha in SHORTFALL_SHARES {
         let th = stepped(specs, theta, &(&d * alpha));
@@ -2265,10 +2293,73 @@ fn shortfall_share(
         let actual = c0 - (e + prior(&th));
         let predicted = alpha * (2.0 - alpha) * curvature;
         if actual >= SHORTFALL_RHO_MIN * predicted {
-            return alpha;
+            return Some(Shortfall {
+                share: alpha,
+                theta: th,
+            });
         }
     }
-    0.0
+    None
+}
+
+/// Iterations of a fit's continuation ([`continue_fit`]), as a fraction of the fit's own.
+const CONTINUATION_ITERS_DIVISOR: u64 = 2;
+
+/// Continues a joint fit `res` (unknowns `specs`, whitened residuals `f`) that stopped short of
+/// its optimum: where the real cost confirms a share of the fit's remaining Gauss–Newton step
+/// ([`shortfall`]; the parameters on a bound of their box held), or else of the step of all but
+/// the first `n_nominal` unknowns (the nominal parameters), the fit is run again from the
+/// point that share leads to, with half its iterations. Returns the new fit and its data SSE
+/// when it ends lower; None when the fit is converged (no share confirmed) or the new fit fails.
+///
+/// Why: the trust region ends at its iteration budget or on a shelf of the ABS replay's
+/// rugged cost, and then the effect is scored short of its fit: on seed-2047 c011 (a 71×
+/// damper asymmetry) half of the fit's remaining step lowered the joint cost by a further
+/// 10 %, and the residual left to the next step of the selection carried the unfitted part of
+/// the damper (which a wheel-locked eccentricity then took up).
+fn continue_fit(
+    f: &(dyn Fn(&[f64]) -> Result<Vec<f64>> + Sync),
+    res: &CalResult,
+    specs: &[CalSpec],
+    n_nominal: usize,
+    cal: &CalOptions,
+) -> Option<(f64, CalResult)> {
+    let j = &res.jacobian;
+    let jtj = j.transpose() * j;
+    let mut g = j.transpose() * DVector::from_column_slice(&res.residual);
+    for (q, sp) in specs.iter().enumerate() {
+        g[q] += (res.theta[q] - sp.center) / (sp.prior_sigma * sp.prior_sigma);
+    }
+    let data_sse = |th: &[f64]| f(th).ok().map(|r| super::signal::energy(&r));
+    // The whole fit's remaining step first; then that of the effects' own parameters, the
+    // nominal ones held (the fold step's subspace): a nominal parameter correlated with an
+    // effect's (a damping with the damper's slope) spoils the quadratic model of the whole.
+    let bound = active_bounds(specs, &res.theta);
+    let mut effect_only = bound.clone();
+    effect_only.extend(0..n_nominal);
+    let sf = [bound, effect_only].into_iter().find_map(|frozen| {
+        shortfall(
+            &data_sse,
+            &res.theta,
+            &res.residual,
+            specs,
+            &jtj,
+            &g,
+            &frozen,
+        )
+    })?;
+    let restart: Vec<CalSpec> = specs
+        .iter()
+        .zip(&sf.theta)
+        .map(|(sp, t)| CalSpec { start: *t, ..*sp })
+        .collect();
+    let cal = CalOptions {
+        max_iters: (cal.max_iters / CONTINUATION_ITERS_DIVISOR).max(1),
+        ..*cal
+    };
+    let r = calibrate_spec(f, &restart, &cal).ok()?;
+    let e = super::signal::energy(&r.residual);
+    (e < super::signal::energy(&res.residual)).then_some((e, r))
 }
 
 /// `theta` + `dtheta`, each bounded parameter kept strictly inside
@@ -3062,6 +3153,43 @@ mod tests {
         );
         assert_eq!(share, 0.0);
         assert!(called.borrow().is_empty());
+    }
+
+    #[test]
+    fn a_fit_stopped_short_is_continued_and_a_converged_one_is_left() {
+        // y = e^θ0·x + e^θ1·x² (noise 0.01), two log-factors, truth (0.3, −0.3).
+        let xs: Vec<f64> = (0..200).map(|i| i as f64 / 100.0).collect();
+        let mut noise = Gaussian::new(11);
+        let ys: Vec<f64> = xs
+            .iter()
+            .map(|x| 0.3f64.exp() * x + (-0.3f64).exp() * x * x + 0.01 * noise.sample())
+            .collect();
+        let f = |th: &[f64]| -> Result<Vec<f64>> {
+            Ok(xs
+                .iter()
+                .zip(&ys)
+                .map(|(x, y)| (y - th[0].exp() * x - th[1].exp() * x * x) / 0.01)
+                .collect())
+        };
+        let opts = CalOptions::default();
+        let specs = vec![CalSpec::log_factor(&opts); 2];
+        let sse = |r: &CalResult| super::super::signal::energy(&r.residual);
+        // One trust-region iteration from the nominal start (radius 0.1) stops far short.
+        let short = CalOptions {
+            max_iters: 2,
+            ..opts
+        };
+        let r1 = calibrate_spec(&f, &specs, &short).unwrap();
+        let (e2, r2) = continue_fit(&f, &r1, &specs, 0, &short).expect("a fit stopped short");
+        assert!(e2 < sse(&r1) && (e2 - sse(&r2)).abs() < 1e-9 * e2);
+        let dist = |r: &CalResult| (r.theta[0] - 0.3).hypot(r.theta[1] + 0.3);
+        assert!(dist(&r2) < dist(&r1), "{:?} -> {:?}", r1.theta, r2.theta);
+        // A converged fit gains (almost) nothing by being continued.
+        let full = calibrate_spec(&f, &specs, &opts).unwrap();
+        assert!(dist(&full) < 0.02, "{:?}", full.theta);
+        if let Some((e, _)) = continue_fit(&f, &full, &specs, 0, &opts) {
+            assert!(sse(&full) - e < 1e-6 * sse(&full), "{} -> {e}", sse(&full));
+        }
     }
 
     #[test]
