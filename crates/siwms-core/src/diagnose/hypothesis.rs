@@ -1826,7 +1826,7 @@ struct Loro {
     folds: usize,
     /// Share of the joint fit's own remaining Newton step the folds took (1: the whole step,
     /// the real cost confirmed it; 0: none, the joint fit is the optimum the folds start
-    /// from). See [`shortfall_share`].
+    /// from). See [`shortfall`].
     shortfall: f64,
     /// Per output channel, over the folds: Σ before², Σ after², Σ (after − before)².
     chan: [[f64; 3]; 7],
@@ -2081,16 +2081,13 @@ fn loro(
     };
     let extrap_run = fastest_run(case);
     let jtj = j.transpose() * j;
-    let mut g_full = j.transpose() * DVector::from_column_slice(&res.residual);
-    for (q, sp) in specs.iter().enumerate() {
-        g_full[q] += (res.theta[q] - sp.center) / (sp.prior_sigma * sp.prior_sigma);
-    }
+    let mut g_full = penalised_gradient(res, specs);
     let frozen: Vec<usize> = (0..hyp.n_nominal)
         .filter(|q| !free_nominal.contains(q))
         .chain(active_bounds(specs, &res.theta))
         .collect();
     let data_sse = |th: &[f64]| fitter.resid(&hyp.unpack(nominal, th)).ok().map(|r| sse(&r));
-    lo.shortfall = shortfall_share(
+    lo.shortfall = shortfall(
         &data_sse,
         &res.theta,
         &res.residual,
@@ -2098,7 +2095,8 @@ fn loro(
         &jtj,
         &g_full,
         &frozen,
-    );
+    )
+    .map_or(0.0, |sf| sf.share);
     g_full *= lo.shortfall;
     let mut folds: Vec<(usize, Option<u8>)> = Vec::new();
     for k in 0..n_runs {
@@ -2135,7 +2133,7 @@ fn loro(
         // H_{−k} = JᵀJ − J_kᵀJ_k + prior and g_{−k} = α·(Jᵀr + prior gradient) − J_kᵀ r_k:
         // a Newton step to the optimum of the fit without run k (exact for a linear model).
         // α is the share of the joint fit's own remaining step that the real cost confirmed
-        // ([`shortfall_share`]); with α = 0 the joint fit is taken as the optimum and the step
+        // ([`shortfall`]); with α = 0 the joint fit is taken as the optimum and the step
         // removes run k's influence only.
         let jktjk = jk.transpose() * &jk;
         hm += &jtj - jktjk;
@@ -2156,14 +2154,7 @@ fn loro(
         // 20 ms) would jump it to its prior's centre.
         let mut fixed = hyp.run_columns(k);
         fixed.extend(frozen.iter().copied());
-        for &q in &fixed {
-            for c in 0..np {
-                hm[(q, c)] = 0.0;
-                hm[(c, q)] = 0.0;
-            }
-            hm[(q, q)] = 1.0;
-            g[q] = 0.0;
-        }
+        hold(&mut hm, &mut g, &fixed);
         let Some(inv) = hm.try_inverse() else {
             continue;
         };
@@ -2195,12 +2186,33 @@ fn loro(
     lo
 }
 
-/// Shares of the joint fit's remaining Newton step tried by [`shortfall_share`], longest
+/// Half-gradient of a fit's penalised cost ½(Σr² + Σ((θ − c)/σ)²) at its end: Jᵀr + (θ − c)/σ².
+fn penalised_gradient(res: &CalResult, specs: &[CalSpec]) -> DVector<f64> {
+    let mut g = res.jacobian.transpose() * DVector::from_column_slice(&res.residual);
+    for (q, sp) in specs.iter().enumerate() {
+        g[q] += (res.theta[q] - sp.center) / (sp.prior_sigma * sp.prior_sigma);
+    }
+    g
+}
+
+/// Holds the unknowns `fixed` in a Newton system H·Δ = −g: their rows and columns of `hm`
+/// become the identity's and their gradient zero, so that their Δ is 0 and the others' is the
+/// step with them held.
+fn hold(hm: &mut DMatrix<f64>, g: &mut DVector<f64>, fixed: &[usize]) {
+    for &q in fixed {
+        hm.row_mut(q).fill(0.0);
+        hm.column_mut(q).fill(0.0);
+        hm[(q, q)] = 1.0;
+        g[q] = 0.0;
+    }
+}
+
+/// Shares of the joint fit's remaining Newton step tried by [`shortfall`], longest
 /// first.
 const SHORTFALL_SHARES: [f64; 3] = [1.0, 0.5, 0.25];
 
 /// Predicted decrease of the joint cost, as a fraction of the cost, below which the joint fit
-/// counts as at its optimum (no replay is spent on [`shortfall_share`]).
+/// counts as at its optimum (no replay is spent on [`shortfall`]).
 const SHORTFALL_NEGLIGIBLE: f64 = 1e-9;
 
 /// Smallest ratio of the actual to the predicted decrease of the joint cost for which the
@@ -2208,13 +2220,24 @@ const SHORTFALL_NEGLIGIBLE: f64 = 1e-9;
 /// trust-region test of Nocedal & Wright, *Numerical Optimization*, Alg. 4.1, η = 1/4).
 const SHORTFALL_RHO_MIN: f64 = 0.25;
 
-/// How much of its own remaining Newton step, Δ = −H⁻¹g at the joint fit `res` (H = JᵀJ +
-/// prior, `g_full` the penalised cost's half-gradient at `theta` whose data residuals are
-/// `residual`, parameters in `frozen` held), the real
-/// cost confirms: the largest share α of [`SHORTFALL_SHARES`] for which the penalised cost
+/// The confirmed share of a fit's remaining Newton step ([`shortfall`]) and the point
+/// it leads to.
+#[derive(Debug, Clone, PartialEq)]
+struct Shortfall {
+    /// α, one of [`SHORTFALL_SHARES`].
+    share: f64,
+    /// θ + α·Δ, inside the box.
+    theta: Vec<f64>,
+}
+
+/// How much of its own remaining Newton step a fit's real cost confirms. At the fit `theta`
+/// (data residuals `residual`), Δ = −H⁻¹g with H = `jtj` + prior and g = `g_full` (the
+/// penalised cost's half-gradient, [`penalised_gradient`]), the parameters in `frozen` held.
+/// Returns the largest share α of [`SHORTFALL_SHARES`] for which the penalised cost
 /// `data_sse(θ)` + Σ((θ − c)/σ)² at θ + α·Δ (`data_sse`: Σr² replayed on all runs, None when
 /// the model fails there) falls by at least [`SHORTFALL_RHO_MIN`] of the quadratic model's
-/// prediction α(2 − α)·ΔᵀHΔ; 0 when none does, or when the fit is at its optimum (Δ = 0).
+/// prediction α(2 − α)·ΔᵀHΔ, with the point it leads to; None when no share does, or when the
+/// fit is at its optimum (Δ = 0).
 ///
 /// Why: the fold step of [`loro`] starts from the joint fit, and its gradient there is the
 /// joint fit's own gradient less run k's share. When the fit stopped on a shelf of a rugged
@@ -2225,29 +2248,6 @@ const SHORTFALL_RHO_MIN: f64 = 0.25;
 /// 3.5–6.2× worse, and the held-out shrink was 0.016 although the vertical channels gained
 /// 5×. Only the real cost can say whether the model holds there; one replay of the runs per
 /// share tried decides it (the joint fit itself replays them (n + 1) times per iteration).
-fn shortfall_share(
-    data_sse: &dyn Fn(&[f64]) -> Option<f64>,
-    theta: &[f64],
-    residual: &[f64],
-    specs: &[CalSpec],
-    jtj: &DMatrix<f64>,
-    g_full: &DVector<f64>,
-    frozen: &[usize],
-) -> f64 {
-    shortfall(data_sse, theta, residual, specs, jtj, g_full, frozen).map_or(0.0, |s| s.share)
-}
-
-/// The confirmed share of a fit's remaining Newton step ([`shortfall_share`]) and the point
-/// it leads to.
-#[derive(Debug, Clone, PartialEq)]
-struct Shortfall {
-    /// α, one of [`SHORTFALL_SHARES`].
-    share: f64,
-    /// θ + α·Δ, inside the box.
-    theta: Vec<f64>,
-}
-
-/// [`shortfall_share`] with the point it confirmed; None where it confirms none.
 fn shortfall(
     data_sse: &dyn Fn(&[f64]) -> Option<f64>,
     theta: &[f64],
@@ -2257,20 +2257,12 @@ fn shortfall(
     g_full: &DVector<f64>,
     frozen: &[usize],
 ) -> Option<Shortfall> {
-    let np = specs.len();
     let mut hm = jtj.clone();
     for (q, sp) in specs.iter().enumerate() {
         hm[(q, q)] += 1.0 / (sp.prior_sigma * sp.prior_sigma);
     }
     let mut g = g_full.clone();
-    for &q in frozen {
-        for c in 0..np {
-            hm[(q, c)] = 0.0;
-            hm[(c, q)] = 0.0;
-        }
-        hm[(q, q)] = 1.0;
-        g[q] = 0.0;
-    }
+    hold(&mut hm, &mut g, frozen);
     let inv = hm.clone().try_inverse()?;
     let d = -(inv * &g);
     let curvature = d.dot(&(&hm * &d));
@@ -2326,10 +2318,7 @@ fn continue_fit(
 ) -> Option<(f64, CalResult)> {
     let j = &res.jacobian;
     let jtj = j.transpose() * j;
-    let mut g = j.transpose() * DVector::from_column_slice(&res.residual);
-    for (q, sp) in specs.iter().enumerate() {
-        g[q] += (res.theta[q] - sp.center) / (sp.prior_sigma * sp.prior_sigma);
-    }
+    let g = penalised_gradient(res, specs);
     let data_sse = |th: &[f64]| f(th).ok().map(|r| super::signal::energy(&r));
     // The whole fit's remaining step first; then that of the effects' own parameters, the
     // nominal ones held (the fold step's subspace): a nominal parameter correlated with an
@@ -3101,9 +3090,10 @@ mod tests {
             lin(th)
         };
         // The quadratic model is exact: the whole step, and the frozen unknown stays put.
-        let share = shortfall_share(&record, &theta0, r0.as_slice(), &specs, &jtj, &g, &frozen);
-        assert_eq!(share, 1.0);
+        let sf = shortfall(&record, &theta0, r0.as_slice(), &specs, &jtj, &g, &frozen).unwrap();
+        assert_eq!(sf.share, 1.0);
         let th1 = called.borrow()[0].clone();
+        assert_eq!(sf.theta, th1);
         assert_eq!(th1[2], theta0[2]);
         assert!(
             (th1[0] - theta0[0] - d2[0]).abs() < 1e-9 && (th1[1] - theta0[1] - d2[1]).abs() < 1e-9
@@ -3121,14 +3111,13 @@ mod tests {
             }
         };
         let at = |f: &dyn Fn(&[f64]) -> Option<f64>| {
-            shortfall_share(f, &theta0, r0.as_slice(), &specs, &jtj, &g, &frozen)
+            shortfall(f, &theta0, r0.as_slice(), &specs, &jtj, &g, &frozen).map_or(0.0, |s| s.share)
         };
         assert_eq!(at(&bumped(1.5)), 0.5);
         // K|Δ|² = 4 q: half the step ρ = −0.33, a quarter ρ = 0.43.
         assert_eq!(at(&bumped(4.0)), 0.25);
         // K|Δ|² = 10 q: no share keeps a quarter of its prediction (a quarter ρ = −0.43); the
-        // fold step then removes
-        // the held-out run's influence only.
+        // fold step then removes the held-out run's influence only.
         assert_eq!(at(&bumped(10.0)), 0.0);
         // A model that fails wherever it is moved confirms nothing.
         assert_eq!(at(&|_: &[f64]| None), 0.0);
@@ -3142,7 +3131,7 @@ mod tests {
             g_opt[q] += opt[q] / 100.0;
         }
         called.borrow_mut().clear();
-        let share = shortfall_share(
+        let sf = shortfall(
             &record,
             &opt,
             r_opt.as_slice(),
@@ -3151,7 +3140,7 @@ mod tests {
             &g_opt,
             &frozen,
         );
-        assert_eq!(share, 0.0);
+        assert_eq!(sf, None);
         assert!(called.borrow().is_empty());
     }
 
