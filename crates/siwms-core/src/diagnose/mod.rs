@@ -238,8 +238,16 @@ pub struct Localisation {
     pub phase: String,
     /// Share of the above-floor residual energy (each channel's normalised by its signal energy).
     pub share: f64,
-    /// Residual energy over the expected noise energy of the cell.
+    /// Residual energy over the expected noise + replay-floor energy of the cell, pooled over
+    /// the runs (Σ E_r / Σ E_f).
     pub ratio_to_noise: f64,
+    /// The same ratio pooled with each run weighted by the inverse of its own floor (the mean
+    /// of [`Localisation::by_run`]) over all runs but the one that carries most, 0 with fewer
+    /// than two runs: a run whose replay floor is large (near the friction peak the open-loop
+    /// wheel amplifies every error) no longer dilutes a gap the other runs show well above
+    /// theirs, and no single run decides. A cell is significant when either pooling exceeds
+    /// [`DiagnoseOptions::sig_ratio`].
+    pub ratio_weighted: f64,
     /// Above-floor residual RMS over the measured signal RMS of the same cell (0 when the
     /// residual is at the floor); compared with [`DiagnoseOptions::model_tol`].
     pub rel_to_signal: f64,
@@ -1326,6 +1334,35 @@ pub(crate) struct GapOut {
     pub indexes: BTreeMap<String, IndexPair>,
 }
 
+/// The two poolings of a gap-map cell over the runs, from each run's residual energy and
+/// expected (noise + replay floor) energy `(E_r, E_f)` (runs with E_f = 0 hold no sample of the
+/// cell and are left out by the caller): `(Σ E_r / Σ E_f, w)`.
+///
+/// The first weights each run by its floor, so a run with a large floor (near the friction peak
+/// the open-loop wheel amplifies every error) dominates the denominator and dilutes a gap the
+/// others show. `w` weights each run by the inverse of its own floor — the mean of E_r/E_f, the
+/// detection statistic of a gap of similar energy in every run — over all runs but the one with
+/// the largest ratio, so that it never rests on a single run (one run's model-form mismatch or
+/// transient is the first pooling's business, where its floor counts at its size); `w` = 0 with
+/// fewer than two runs. Both have mean 1 under the null (`w` a little less). `(0, 0)` without
+/// runs.
+pub(crate) fn pooled_ratios(runs: &[(f64, f64)]) -> (f64, f64) {
+    if runs.is_empty() {
+        return (0.0, 0.0);
+    }
+    let (r, f) = runs
+        .iter()
+        .fold((0.0, 0.0), |(r, f), (er, ef)| (r + er, f + ef));
+    let w = if runs.len() < 2 {
+        0.0
+    } else {
+        let ratios = runs.iter().map(|(er, ef)| er / ef);
+        let top = ratios.clone().fold(f64::NEG_INFINITY, f64::max);
+        (ratios.sum::<f64>() - top) / (runs.len() - 1) as f64
+    };
+    (r / f.max(1e-300), w)
+}
+
 /// Gap map: residual energy per channel × band × phase against the noise floor.
 pub(crate) fn gap_of(
     case: &Case,
@@ -1459,51 +1496,46 @@ pub(crate) fn gap_of(
                 total_excess += excess;
                 let rel = ((e_res[k] - e_n).max(0.0) / e_meas[k].max(1e-300)).sqrt();
                 let mut by_run = BTreeMap::new();
+                let mut runs = Vec::with_capacity(nr);
                 for (ir, a) in analysed.iter().enumerate() {
                     let kr = ir * nc * nb * np + k;
                     let e_nr = s2 * e_noise_run[kr] + e_floor_run[kr];
                     if e_nr > 0.0 {
                         by_run.insert(a.series.id.clone(), e_res_run[kr] / e_nr);
+                        runs.push((e_res_run[kr], e_nr));
                     }
                 }
-                cells.push((
-                    c,
-                    b,
-                    p,
-                    e_res[k] / e_n.max(1e-300),
-                    excess,
-                    rel,
-                    by_run,
-                    ch,
-                    band,
-                    ph,
-                ));
+                let (pooled, weighted) = pooled_ratios(&runs);
+                cells.push((c, b, p, pooled, weighted, excess, rel, by_run, ch, band, ph));
             }
         }
     }
     let mut gap_map: Vec<Localisation> = cells
         .into_iter()
-        .map(|(_, _, _, ratio, excess, rel, by_run, ch, band, ph)| {
-            let share = if total_excess > 0.0 {
-                excess / total_excess
-            } else {
-                0.0
-            };
-            Localisation {
-                channel: (**ch).to_string(),
-                band_hz: band.hz,
-                band: band.name.clone(),
-                phase: (**ph).to_string(),
-                share,
-                ratio_to_noise: ratio,
-                rel_to_signal: rel,
-                by_run,
-                significant: ratio > opts.sig_ratio
-                    && share >= opts.min_share
-                    && excess >= opts.min_excess
-                    && rel >= opts.model_tol,
-            }
-        })
+        .map(
+            |(_, _, _, ratio, weighted, excess, rel, by_run, ch, band, ph)| {
+                let share = if total_excess > 0.0 {
+                    excess / total_excess
+                } else {
+                    0.0
+                };
+                Localisation {
+                    channel: (**ch).to_string(),
+                    band_hz: band.hz,
+                    band: band.name.clone(),
+                    phase: (**ph).to_string(),
+                    share,
+                    ratio_to_noise: ratio,
+                    ratio_weighted: weighted,
+                    rel_to_signal: rel,
+                    by_run,
+                    significant: ratio.max(weighted) > opts.sig_ratio
+                        && share >= opts.min_share
+                        && excess >= opts.min_excess
+                        && rel >= opts.model_tol,
+                }
+            },
+        )
         .collect();
     gap_map.sort_by(|a, b| b.share.total_cmp(&a.share));
     // Indexes: mean over the ABS runs.
@@ -2193,7 +2225,7 @@ pub fn markdown(r: &Report) -> String {
     } else {
         let _ = writeln!(
             s,
-            "| channel | band | Hz | phase | share | E/E_noise | of signal | runs above the threshold |\n|---|---|---|---|---|---|---|---|"
+            "| channel | band | Hz | phase | share | E/E_floor pooled | weighted | of signal | runs above the threshold |\n|---|---|---|---|---|---|---|---|---|"
         );
         let sig = r.replay.get("sig_ratio").copied().unwrap_or(16.0);
         for c in r.localisation.iter().take(20) {
@@ -2205,7 +2237,7 @@ pub fn markdown(r: &Report) -> String {
                 .collect();
             let _ = writeln!(
                 s,
-                "| {} | {} | {:.1}–{:.1} | {} | {:.3} | {:.1} | {:.1} % | {} |",
+                "| {} | {} | {:.1}–{:.1} | {} | {:.3} | {:.1} | {:.1} | {:.1} % | {} |",
                 c.channel,
                 c.band,
                 c.band_hz[0],
@@ -2213,6 +2245,7 @@ pub fn markdown(r: &Report) -> String {
                 c.phase,
                 c.share,
                 c.ratio_to_noise,
+                c.ratio_weighted,
                 100.0 * c.rel_to_signal,
                 if runs.is_empty() {
                     "none alone".to_string()

@@ -915,6 +915,7 @@ fn cell(channel: &str) -> Localisation {
         phase: "abs_low_speed".into(),
         share: 0.2,
         ratio_to_noise: 50.0,
+        ratio_weighted: 50.0,
         rel_to_signal: 0.5,
         by_run: BTreeMap::new(),
         significant: true,
@@ -1256,3 +1257,59 @@ fn the_imbalance_keeps_its_phase_over_a_whole_stop() {
 }
 
 mod long;
+
+/// The two poolings of a gap-map cell: both stay near 1 under the null whatever the runs'
+/// floors and never reach the significance ratio on noise alone; a gap of similar energy in
+/// every run that large-floor runs dilute below 16× in Σ E_r / Σ E_f (seed-2049 c008: 3.8×
+/// pooled, 20× weighted) is found by the inverse-floor pooling; and a gap in one run alone (a
+/// regenerated null of the seed-2049 c005 design: 204× in its one motor-on run, 0.1× in the
+/// others) is left to the floor-weighted pooling.
+#[test]
+fn a_gap_diluted_by_runs_with_a_large_floor_is_found_by_the_inverse_floor_pooling() {
+    let floors = [1.0e3, 1.0e3, 10.0, 10.0];
+    let sig = DiagnoseOptions::default().sig_ratio;
+    // Null: each run's residual energy is its floor times χ²_n / n (n = 200 samples).
+    let n = 200;
+    let mut g = sensors::Gaussian::new(2049);
+    let (mut sum_p, mut sum_w, mut max_both) = (0.0, 0.0, 0.0f64);
+    let draws = 2000;
+    for _ in 0..draws {
+        let runs: Vec<(f64, f64)> = floors
+            .iter()
+            .map(|f| {
+                let chi2: f64 = (0..n).map(|_| g.sample().powi(2)).sum();
+                (f * chi2 / n as f64, *f)
+            })
+            .collect();
+        let (p, w) = pooled_ratios(&runs);
+        sum_p += p;
+        sum_w += w;
+        max_both = max_both.max(p).max(w);
+    }
+    // χ²_200/200 has sd 0.1: the pooled mean is 1 ± 0.002 over 2000 draws; leaving out the
+    // largest of four (expected 1 + 0.1 × 1.03, the mean of the largest of four normals) leaves
+    // the weighted mean at (4 − 1.103) / 3 = 0.966.
+    let (mp, mw) = (sum_p / draws as f64, sum_w / draws as f64);
+    assert!((mp - 1.0).abs() < 0.01, "pooled mean under the null {mp}");
+    assert!(
+        (mw - 0.966).abs() < 0.01,
+        "weighted mean under the null {mw}"
+    );
+    assert!(max_both < 2.0, "largest null ratio {max_both}");
+    // A gap of 50× the small floor in every run: E_r = E_f + 500.
+    let runs: Vec<(f64, f64)> = floors.iter().map(|f| (f + 500.0, *f)).collect();
+    let (p, w) = pooled_ratios(&runs);
+    assert!((p - 4020.0 / 2020.0).abs() < 1e-12, "pooled {p}");
+    assert!((w - (2.0 * 1.5 + 51.0) / 3.0).abs() < 1e-12, "weighted {w}");
+    assert!(p < sig && w > sig);
+    // One run alone: not the weighted pooling's to find.
+    let runs = [(100.0, 1.0e3), (100.0, 1.0e3), (0.0, 10.0), (2040.0, 10.0)];
+    let (p, w) = pooled_ratios(&runs);
+    assert!(p < sig && w < sig, "{p} {w}");
+    // A gap of twice the floor in the large-floor runs only stays below the threshold both ways.
+    let runs = [(2.0e3, 1.0e3), (2.0e3, 1.0e3), (10.0, 10.0), (10.0, 10.0)];
+    let (p, w) = pooled_ratios(&runs);
+    assert!(p < sig && w < sig, "{p} {w}");
+    assert_eq!(pooled_ratios(&[(2040.0, 10.0)]), (204.0, 0.0));
+    assert_eq!(pooled_ratios(&[]), (0.0, 0.0));
+}
