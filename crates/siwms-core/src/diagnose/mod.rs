@@ -242,10 +242,11 @@ pub struct Localisation {
     /// the runs (Σ E_r / Σ E_f).
     pub ratio_to_noise: f64,
     /// The same ratio pooled with each run weighted by the inverse of its own floor (the mean
-    /// of [`Localisation::by_run`]) over all runs but the one that carries most, 0 with fewer
-    /// than two runs: a run whose replay floor is large (near the friction peak the open-loop
-    /// wheel amplifies every error) no longer dilutes a gap the other runs show well above
-    /// theirs, and no single run decides. A cell is significant when either pooling exceeds
+    /// of [`Localisation::by_run`], repeats of one test condition averaged first) over all
+    /// conditions but the one that carries most, 0 with fewer than two conditions: a run whose
+    /// replay floor is large (near the friction peak the open-loop wheel amplifies every error)
+    /// no longer dilutes a gap the other runs show well above theirs, and no single operating
+    /// point decides. A cell is significant when either pooling exceeds
     /// [`DiagnoseOptions::sig_ratio`].
     pub ratio_weighted: f64,
     /// Above-floor residual RMS over the measured signal RMS of the same cell (0 when the
@@ -1334,31 +1335,76 @@ pub(crate) struct GapOut {
     pub indexes: BTreeMap<String, IndexPair>,
 }
 
-/// The two poolings of a gap-map cell over the runs, from each run's residual energy and
-/// expected (noise + replay floor) energy `(E_r, E_f)` (runs with E_f = 0 hold no sample of the
-/// cell and are left out by the caller): `(Σ E_r / Σ E_f, w)`.
+/// Whether two runs repeat the same test condition: the same manoeuvre, surface (friction
+/// law) and motor state, initial speeds within 2 %, and the same kind of road (flat, the same
+/// ISO class, or measured — a profile measured in time is unique to its run even when the run
+/// repeats another on the same track, so measured profiles are not told apart). Repeats share
+/// their model-form mismatch (the same plant at the same operating point), so for the
+/// inverse-floor pooling of [`pooled_ratios`] they are one piece of evidence, not several; when
+/// in doubt two runs count as one condition, which only makes that pooling stricter.
+pub(crate) fn same_condition(a: &reader::RunData, b: &reader::RunData) -> bool {
+    let road = match (&a.road, &b.road) {
+        (reader::RunRoad::Flat, reader::RunRoad::Flat)
+        | (reader::RunRoad::Measured { .. }, reader::RunRoad::Measured { .. }) => true,
+        (reader::RunRoad::Iso { class: ca, .. }, reader::RunRoad::Iso { class: cb, .. }) => {
+            ca == cb
+        }
+        _ => false,
+    };
+    road && a.manoeuvre == b.manoeuvre
+        && a.friction == b.friction
+        && a.motor_on == b.motor_on
+        && (a.v0_mps - b.v0_mps).abs() <= 0.02 * a.v0_mps.abs().max(b.v0_mps.abs())
+}
+
+/// Test-condition index of each run (first-come grouping by [`same_condition`]).
+pub(crate) fn conditions(runs: &[&reader::RunData]) -> Vec<usize> {
+    let mut reps: Vec<usize> = Vec::new();
+    let mut out = Vec::with_capacity(runs.len());
+    for (i, r) in runs.iter().enumerate() {
+        match reps.iter().position(|&k| same_condition(runs[k], r)) {
+            Some(g) => out.push(g),
+            None => {
+                out.push(reps.len());
+                reps.push(i);
+            }
+        }
+    }
+    out
+}
+
+/// The two poolings of a gap-map cell over the runs, from each run's residual energy,
+/// expected (noise + replay floor) energy and test condition `(E_r, E_f, condition)` (runs with
+/// E_f = 0 hold no sample of the cell and are left out by the caller): `(Σ E_r / Σ E_f, w)`.
 ///
 /// The first weights each run by its floor, so a run with a large floor (near the friction peak
 /// the open-loop wheel amplifies every error) dominates the denominator and dilutes a gap the
 /// others show. `w` weights each run by the inverse of its own floor — the mean of E_r/E_f, the
-/// detection statistic of a gap of similar energy in every run — over all runs but the one with
-/// the largest ratio, so that it never rests on a single run (one run's model-form mismatch or
-/// transient is the first pooling's business, where its floor counts at its size); `w` = 0 with
-/// fewer than two runs. Both have mean 1 under the null (`w` a little less). `(0, 0)` without
+/// detection statistic of a gap of similar energy in every run — with the runs of one test
+/// condition first averaged into one, over all conditions but the one with the largest ratio:
+/// it never rests on a single condition (one operating point's model-form mismatch or transient
+/// is the first pooling's business, where its floor counts at its size); `w` = 0 with fewer
+/// than two conditions. Both have mean 1 under the null (`w` a little less). `(0, 0)` without
 /// runs.
-pub(crate) fn pooled_ratios(runs: &[(f64, f64)]) -> (f64, f64) {
+pub(crate) fn pooled_ratios(runs: &[(f64, f64, usize)]) -> (f64, f64) {
     if runs.is_empty() {
         return (0.0, 0.0);
     }
     let (r, f) = runs
         .iter()
-        .fold((0.0, 0.0), |(r, f), (er, ef)| (r + er, f + ef));
-    let w = if runs.len() < 2 {
+        .fold((0.0, 0.0), |(r, f), (er, ef, _)| (r + er, f + ef));
+    let mut by_cond: BTreeMap<usize, (f64, usize)> = BTreeMap::new();
+    for (er, ef, c) in runs {
+        let e = by_cond.entry(*c).or_insert((0.0, 0));
+        e.0 += er / ef;
+        e.1 += 1;
+    }
+    let w = if by_cond.len() < 2 {
         0.0
     } else {
-        let ratios = runs.iter().map(|(er, ef)| er / ef);
-        let top = ratios.clone().fold(f64::NEG_INFINITY, f64::max);
-        (ratios.sum::<f64>() - top) / (runs.len() - 1) as f64
+        let means = by_cond.values().map(|(s, n)| s / *n as f64);
+        let top = means.clone().fold(f64::NEG_INFINITY, f64::max);
+        (means.sum::<f64>() - top) / (by_cond.len() - 1) as f64
     };
     (r / f.max(1e-300), w)
 }
@@ -1478,6 +1524,16 @@ pub(crate) fn gap_of(
             );
         }
     }
+    let run_data: Vec<&reader::RunData> = analysed
+        .iter()
+        .map(|a| {
+            case.runs
+                .iter()
+                .find(|x| x.id == a.series.id)
+                .expect("analysed run in the case")
+        })
+        .collect();
+    let cond = conditions(&run_data);
     let mut cells = Vec::new();
     let mut total_excess = 0.0;
     for (c, ch) in OUTPUTS.iter().enumerate() {
@@ -1502,7 +1558,7 @@ pub(crate) fn gap_of(
                     let e_nr = s2 * e_noise_run[kr] + e_floor_run[kr];
                     if e_nr > 0.0 {
                         by_run.insert(a.series.id.clone(), e_res_run[kr] / e_nr);
-                        runs.push((e_res_run[kr], e_nr));
+                        runs.push((e_res_run[kr], e_nr, cond[ir]));
                     }
                 }
                 let (pooled, weighted) = pooled_ratios(&runs);

@@ -1261,9 +1261,10 @@ mod long;
 /// The two poolings of a gap-map cell: both stay near 1 under the null whatever the runs'
 /// floors and never reach the significance ratio on noise alone; a gap of similar energy in
 /// every run that large-floor runs dilute below 16× in Σ E_r / Σ E_f (seed-2049 c008: 3.8×
-/// pooled, 20× weighted) is found by the inverse-floor pooling; and a gap in one run alone (a
-/// regenerated null of the seed-2049 c005 design: 204× in its one motor-on run, 0.1× in the
-/// others) is left to the floor-weighted pooling.
+/// pooled) is found by the inverse-floor pooling; and a gap at one test condition alone — one
+/// run (a regenerated null of the seed-2049 c005 design: 204× in its one motor-on run, 0.1× in
+/// the others) or two repeats of it (one of the seed-2047 c007 design: 48× and 63× in the two
+/// repeats, 0.2× in the third run) — is left to the floor-weighted pooling.
 #[test]
 fn a_gap_diluted_by_runs_with_a_large_floor_is_found_by_the_inverse_floor_pooling() {
     let floors = [1.0e3, 1.0e3, 10.0, 10.0];
@@ -1274,11 +1275,12 @@ fn a_gap_diluted_by_runs_with_a_large_floor_is_found_by_the_inverse_floor_poolin
     let (mut sum_p, mut sum_w, mut max_both) = (0.0, 0.0, 0.0f64);
     let draws = 2000;
     for _ in 0..draws {
-        let runs: Vec<(f64, f64)> = floors
+        let runs: Vec<(f64, f64, usize)> = floors
             .iter()
-            .map(|f| {
+            .enumerate()
+            .map(|(i, f)| {
                 let chi2: f64 = (0..n).map(|_| g.sample().powi(2)).sum();
-                (f * chi2 / n as f64, *f)
+                (f * chi2 / n as f64, *f, i)
             })
             .collect();
         let (p, w) = pooled_ratios(&runs);
@@ -1296,20 +1298,85 @@ fn a_gap_diluted_by_runs_with_a_large_floor_is_found_by_the_inverse_floor_poolin
         "weighted mean under the null {mw}"
     );
     assert!(max_both < 2.0, "largest null ratio {max_both}");
-    // A gap of 50× the small floor in every run: E_r = E_f + 500.
-    let runs: Vec<(f64, f64)> = floors.iter().map(|f| (f + 500.0, *f)).collect();
+    // A gap of 50× the small floor in every run: E_r = E_f + 500; the two large-floor runs
+    // repeat one condition (seed-2049 c008's dry pair).
+    let cond = [0, 0, 1, 2];
+    let runs: Vec<(f64, f64, usize)> = floors
+        .iter()
+        .zip(cond)
+        .map(|(f, c)| (f + 500.0, *f, c))
+        .collect();
     let (p, w) = pooled_ratios(&runs);
     assert!((p - 4020.0 / 2020.0).abs() < 1e-12, "pooled {p}");
-    assert!((w - (2.0 * 1.5 + 51.0) / 3.0).abs() < 1e-12, "weighted {w}");
+    assert!((w - (1.5 + 51.0) / 2.0).abs() < 1e-12, "weighted {w}");
     assert!(p < sig && w > sig);
     // One run alone: not the weighted pooling's to find.
-    let runs = [(100.0, 1.0e3), (100.0, 1.0e3), (0.0, 10.0), (2040.0, 10.0)];
+    let runs = [
+        (100.0, 1.0e3, 0),
+        (100.0, 1.0e3, 1),
+        (0.0, 10.0, 2),
+        (2040.0, 10.0, 3),
+    ];
     let (p, w) = pooled_ratios(&runs);
     assert!(p < sig && w < sig, "{p} {w}");
+    // Two repeats of one condition: one piece of evidence (as separate conditions they would
+    // decide: the mean without the largest of 48, 63 and 0.2 is 24).
+    let runs = [(480.0, 10.0, 0), (630.0, 10.0, 0), (2.0, 10.0, 1)];
+    let (p, w) = pooled_ratios(&runs);
+    assert!(p > sig && w < sig, "{p} {w}");
+    let runs = [(480.0, 1.0e3, 0), (630.0, 10.0, 0), (2.0, 10.0, 1)];
+    assert!(pooled_ratios(&runs).1 < sig);
+    let runs = [(480.0, 10.0, 0), (630.0, 10.0, 1), (2.0, 10.0, 2)];
+    assert!(pooled_ratios(&runs).1 > sig);
     // A gap of twice the floor in the large-floor runs only stays below the threshold both ways.
-    let runs = [(2.0e3, 1.0e3), (2.0e3, 1.0e3), (10.0, 10.0), (10.0, 10.0)];
+    let runs = [
+        (2.0e3, 1.0e3, 0),
+        (2.0e3, 1.0e3, 1),
+        (10.0, 10.0, 2),
+        (10.0, 10.0, 3),
+    ];
     let (p, w) = pooled_ratios(&runs);
     assert!(p < sig && w < sig, "{p} {w}");
-    assert_eq!(pooled_ratios(&[(2040.0, 10.0)]), (204.0, 0.0));
+    assert_eq!(pooled_ratios(&[(2040.0, 10.0, 0)]), (204.0, 0.0));
     assert_eq!(pooled_ratios(&[]), (0.0, 0.0));
+}
+
+/// Repeats of a test condition: same manoeuvre, surface, motor state and kind of road (flat, ISO
+/// class, measured), speeds within 2 %; anything else is another condition.
+#[test]
+fn runs_that_repeat_a_test_condition_are_grouped() {
+    let toml = r#"
+format = "siwms-measurement/1"
+name = "conditions"
+[[run]]
+id = "b50"
+file = "b50.csv"
+manoeuvre = "abs_braking"
+v0_mps = 13.9
+surface = "dry_asphalt"
+road = { iso_class = "B" }
+"#;
+    let csv: String = std::iter::once("t,v_vehicle,omega_wheel,az_body,ax_body,T_brake_cmd".into())
+        .chain((0..200).map(|i| format!("{},13.9,46.3,0,0,0", i as f64 * 1e-3)))
+        .collect::<Vec<String>>()
+        .join("\n");
+    let case = read_case(toml, &mut |_: &str| Some(csv.clone())).expect("case");
+    let base = case.runs[0].clone();
+    let mut rep = base.clone();
+    rep.id = "repeat".into();
+    rep.v0_mps *= 1.015;
+    let mut faster = base.clone();
+    faster.v0_mps *= 1.05;
+    let mut motor = base.clone();
+    motor.motor_on = !base.motor_on;
+    let mut wet = base.clone();
+    wet.friction.c1 *= 0.7;
+    let mut road = base.clone();
+    road.road = reader::RunRoad::Flat;
+    assert!(same_condition(&base, &rep));
+    for other in [&faster, &motor, &wet, &road] {
+        assert!(!same_condition(&base, other));
+    }
+    let runs = [&base, &faster, &rep, &motor, &wet, &road];
+    assert_eq!(conditions(&runs), vec![0, 1, 0, 2, 3, 4]);
 }
