@@ -1341,7 +1341,8 @@ pub(crate) struct GapOut {
 /// repeats another on the same track, so measured profiles are not told apart). Repeats share
 /// their model-form mismatch (the same plant at the same operating point), so for the
 /// inverse-floor pooling of [`pooled_ratios`] they are one piece of evidence, not several; when
-/// in doubt two runs count as one condition, which only makes that pooling stricter.
+/// in doubt two runs count as one condition, so that repeats are never taken for independent
+/// evidence.
 pub(crate) fn same_condition(a: &reader::RunData, b: &reader::RunData) -> bool {
     let road = match (&a.road, &b.road) {
         (reader::RunRoad::Flat, reader::RunRoad::Flat)
