@@ -368,6 +368,18 @@ impl<'a> Fitter<'a> {
         Ok((out, layout))
     }
 
+    /// The held-out samples of run `k` where the replayed wheel of `before` or `after` runs
+    /// away from the measured one ([`runaway_mask`]).
+    fn runaway(&self, k: usize, before: &RunResid, after: &RunResid) -> Option<Vec<bool>> {
+        runaway_mask(
+            &self.case.runs[k],
+            self.case.config.tire.r_t,
+            self.sigma[1],
+            before,
+            after,
+        )
+    }
+
     /// Whitened residuals of every run.
     fn resid(&self, m: &Model) -> Result<Vec<(Vec<f64>, Layout)>> {
         par_runs(self.case.runs.len(), |k| self.run_resid(k, m))
@@ -1311,7 +1323,9 @@ pub(crate) fn test_effects(
                 // Held-out: one Gauss–Newton step without run k, then replay run k (or the
                 // grid's cross-validation).
                 let lo = match &grid {
-                    Some(g) => g.cv(fastest_run(case), &r0, &affected),
+                    Some(g) => g.cv(fastest_run(case), &r0, &affected, &|k, b, a| {
+                        fitter.runaway(k, b, a)
+                    }),
                     None => loro(
                         &fitter,
                         case,
@@ -1445,6 +1459,7 @@ pub(crate) fn test_effects(
                 evidence.insert("folds".into(), lo.folds as f64);
                 evidence.insert("folds_active".into(), lo.folds_active as f64);
                 evidence.insert("fold_shortfall_share".into(), lo.shortfall);
+                evidence.insert("heldout_runaway_samples".into(), lo.runaway_samples as f64);
                 if let Some(k) = split {
                     evidence.insert("heldout_blocks_of_run".into(), k as f64);
                 }
@@ -1835,6 +1850,9 @@ struct Loro {
     /// Per output channel: held-out samples actually scored (those of `chan_n` outside the
     /// zeroed rows of a fold of blocks), the count the noise floor's energy scales with.
     chan_scored: [usize; 7],
+    /// Held-out samples left out of the scores as runaways of the replayed wheel, in before or
+    /// after ([`runaway_mask`]).
+    runaway_samples: usize,
 }
 
 /// The held-out squared error against the noise floor on a set of channels: no model can
@@ -1913,6 +1931,24 @@ impl Loro {
         (b_all, a_all)
     }
 
+    /// [`Loro::add_fold`] with the samples of `mask` (a [`runaway_mask`]) left out of both.
+    fn add_fold_masked(
+        &mut self,
+        before: &RunResid,
+        after: &RunResid,
+        affected: &[usize],
+        mask: Option<Vec<bool>>,
+    ) -> (f64, f64) {
+        match mask {
+            Some(m) => {
+                self.runaway_samples += m.iter().filter(|x| **x).count();
+                let (b, a) = (without_samples(before, &m), without_samples(after, &m));
+                self.add_fold(&b, &a, affected)
+            }
+            None => self.add_fold(before, after, affected),
+        }
+    }
+
     /// The channels the fit visibly changes on the held-out folds: those where the change of
     /// the prediction, rms over the folds' samples, reaches the channel's noise floor
     /// (`noise_w`, whitened). These are the channels the effect affects in this case, found
@@ -1975,6 +2011,107 @@ impl Loro {
     fn robust_all(&self) -> f64 {
         1.0 - self.robust[3] / self.robust[2].max(1e-300)
     }
+}
+
+/// Departure of a replayed wheel's kinematic slip from the measured one, r_t·|Δω|/v (−), at
+/// which a held-out sample counts as a runaway of the open-loop wheel: past the friction peak
+/// the wheel-slip dynamics are unstable, and a replay window's reset (measured v and ω at its
+/// start, the ABS's measured command prescribed) does not hold a model wheel that a few
+/// newtons less of grip send into lock within the window. 0.1 is 5–30× the slip noise of the
+/// sensors (ω noise of 0.02 rad/s at 2–14 m/s) and twice the ABS's slip band about its target.
+/// Seed-2050 c000 (a strut friction at 16× the noise): the friction improved every 100-ms
+/// block of its ABS fold by 2–10× in ω but the last, at 1.4–1.5 s and 2 m/s, where the wheel
+/// ran away (ω energy 193 → 61 168, whitened); that block alone set a held-out loss of 48 %
+/// on all channels, and damper asymmetry was named instead.
+const RUNAWAY_SLIP: f64 = 0.1;
+
+/// Largest share of a held-out fold's samples the runaway mask may take out: beyond it, the
+/// replay's wheel runs away too often for a few unstable windows to be the explanation, and
+/// the fold is scored whole.
+const RUNAWAY_MAX_SHARE: f64 = 0.2;
+
+/// Guard band about a runaway episode (s): the sensors' filters (ax_body's 200 Hz, a few
+/// ms) carry the tyre force's departure to samples where the slip has not yet departed, or has
+/// been reset by the next replay window.
+const RUNAWAY_GUARD_S: f64 = 0.01;
+
+/// The runaway mask of a held-out fold of run k, given its residuals (before, after).
+type RunawayFn<'a> = dyn Fn(usize, &RunResid, &RunResid) -> Option<Vec<bool>> + 'a;
+
+/// The held-out samples of run `run` (whitened ω residual `sigma_w` per unit, rows in the
+/// run's sample order) where the replayed wheel of `before` or `after` runs away from the
+/// measured one: an episode starts where the slip departure exceeds [`RUNAWAY_SLIP`] and
+/// spans the neighbouring samples above a quarter of it (the tyre force, and with it ax_body,
+/// leaves with the wheel). None when no sample runs away, when a residual has no ω channel,
+/// or when the episodes would take more than [`RUNAWAY_MAX_SHARE`] of the run.
+fn runaway_mask(
+    run: &super::reader::RunData,
+    r_t: f64,
+    sigma_w: f64,
+    before: &RunResid,
+    after: &RunResid,
+) -> Option<Vec<bool>> {
+    let v = run.col("v_vehicle")?;
+    let omega = |r: &RunResid| -> Option<Vec<f64>> {
+        let mut i = 0;
+        for (c, n) in &r.1 {
+            if *c == 1 {
+                return Some(r.0[i..i + n].to_vec());
+            }
+            i += n;
+        }
+        None
+    };
+    let (wb, wa) = (omega(before)?, omega(after)?);
+    if wb.len() != v.len() || wa.len() != v.len() || sigma_w.is_nan() || sigma_w <= 0.0 {
+        return None;
+    }
+    let dep: Vec<f64> = (0..v.len())
+        .map(|i| {
+            let dw = wb[i].abs().max(wa[i].abs()) * sigma_w;
+            r_t * dw / v[i].abs().max(crate::tire::SLIP_SPEED_FLOOR)
+        })
+        .collect();
+    let t = run.t();
+    let mut mask = vec![false; v.len()];
+    let mut any = false;
+    for i in 0..v.len() {
+        if dep[i] <= RUNAWAY_SLIP || mask[i] {
+            continue;
+        }
+        any = true;
+        let lo = (0..i)
+            .rev()
+            .find(|&j| dep[j] <= 0.5 * RUNAWAY_SLIP)
+            .map_or(0, |j| j + 1);
+        let hi = (i..v.len())
+            .find(|&j| dep[j] <= 0.5 * RUNAWAY_SLIP)
+            .unwrap_or(v.len());
+        // The sensors' filters spread the tyre force's departure over a few samples.
+        let lo = t[..lo].partition_point(|x| *x < t[lo] - RUNAWAY_GUARD_S);
+        let hi = hi + t[hi..].partition_point(|x| *x <= t[hi - 1] + RUNAWAY_GUARD_S);
+        mask[lo..hi].iter_mut().for_each(|m| *m = true);
+    }
+    let share = mask.iter().filter(|m| **m).count() as f64 / v.len().max(1) as f64;
+    (any && share <= RUNAWAY_MAX_SHARE).then_some(mask)
+}
+
+/// `r` with the samples of `mask` zeroed on every channel (the convention of a fold of
+/// blocks: a zero row is not scored).
+fn without_samples(r: &RunResid, mask: &[bool]) -> RunResid {
+    let mut out = r.clone();
+    let mut i = 0;
+    for (_, n) in &r.1 {
+        if *n == mask.len() {
+            for (x, m) in out.0[i..i + n].iter_mut().zip(mask) {
+                if *m {
+                    *x = 0.0;
+                }
+            }
+        }
+        i += n;
+    }
+    out
 }
 
 /// The run with the highest initial speed (the extrapolation run of the held-out tests).
@@ -2176,7 +2313,8 @@ fn loro(
         if probe_cols.is_empty() || sens > 1e-3 * sens_all / folds.len() as f64 {
             lo.folds_active += 1;
         }
-        let (b_all, a_all) = lo.add_fold(&before, &after, affected);
+        let mask = fitter.runaway(k, &before, &after);
+        let (b_all, a_all) = lo.add_fold_masked(&before, &after, affected, mask);
         if Some(k) == extrap_run {
             extrap_sums[0] += b_all;
             extrap_sums[1] += a_all;
@@ -2596,7 +2734,15 @@ impl PhaseGrid {
     /// runs the effect acts on are scored: the others it leaves as they are, and counting them
     /// would make the shrink depend on how many motor-off runs a campaign has.
     /// `extrap_run` is the fastest run of the case.
-    fn cv(&self, extrap_run: Option<usize>, r0: &[RunResid], affected: &[usize]) -> Loro {
+    /// `runaway(k, before, after)` gives the samples of run k a fold leaves out
+    /// ([`Fitter::runaway`]).
+    fn cv(
+        &self,
+        extrap_run: Option<usize>,
+        r0: &[RunResid],
+        affected: &[usize],
+        runaway: &RunawayFn<'_>,
+    ) -> Loro {
         let mut lo = Loro {
             extrap: 0.0,
             ..Loro::default()
@@ -2617,7 +2763,8 @@ impl PhaseGrid {
                 };
                 let before = masked(&r0[*k], &self.parity[a], keep);
                 let after = masked(after, &self.parity[a], keep);
-                let (b_all, a_all) = lo.add_fold(&before, &after, affected);
+                let mask = runaway(*k, &before, &after);
+                let (b_all, a_all) = lo.add_fold_masked(&before, &after, affected, mask);
                 lo.folds_active += 1;
                 if Some(*k) == extrap_run {
                     extrap_sums[0] += b_all;
@@ -2659,7 +2806,7 @@ mod grid_tests {
     #[test]
     fn grid_cross_validation_credits_an_effect_that_explains_every_block() {
         let (g, r0) = grid([[0.1; 8], [2.0; 8]]);
-        let lo = g.cv(Some(0), &r0, &[6]);
+        let lo = g.cv(Some(0), &r0, &[6], &|_, _, _| None);
         assert_eq!((lo.folds, lo.folds_active, lo.folds_robust[0]), (2, 2, 2));
         assert!(
             (lo.shrink_own() - 0.99).abs() < 1e-12,
@@ -2728,7 +2875,7 @@ mod grid_tests {
             }
         }
         let (g, r0) = grid([a, b]);
-        let lo = g.cv(Some(0), &r0, &[6]);
+        let lo = g.cv(Some(0), &r0, &[6], &|_, _, _| None);
         assert_eq!(lo.folds_robust, [0, 0]);
         assert!(lo.shrink_own().abs() < 1e-12, "{}", lo.shrink_own());
     }
@@ -2744,6 +2891,92 @@ mod grid_tests {
         // Interleaved blocks of 0.1 s.
         let t: Vec<f64> = (0..5).map(|i| 0.06 * i as f64).collect();
         assert_eq!(block_parity(&t, &vec![(6, 5)]), vec![0, 0, 1, 1, 0]);
+    }
+}
+
+#[cfg(test)]
+mod runaway_tests {
+    use super::*;
+
+    /// A 1-s stop from 10 m/s at 1 kHz with ω and az_body, its whitened residuals of σ_ω =
+    /// 0.05 rad/s: noise-sized (±1) everywhere.
+    fn stop() -> (crate::diagnose::reader::RunData, RunResid) {
+        let toml = r#"
+format = "siwms-measurement/1"
+name = "runaway"
+[[run]]
+id = "b36"
+file = "b36.csv"
+manoeuvre = "abs_braking"
+v0_mps = 10.0
+surface = "dry_asphalt"
+road = { iso_class = "B" }
+"#;
+        let csv: String =
+            std::iter::once("t,v_vehicle,omega_wheel,az_body,ax_body,T_brake_cmd".into())
+                .chain((0..1000).map(|i| {
+                    let t = i as f64 * 1e-3;
+                    let v = 10.0 - 8.0 * t;
+                    format!("{t},{v},{},0,0,900", 0.9 * v / 0.3)
+                }))
+                .collect::<Vec<String>>()
+                .join("\n");
+        let case = crate::diagnose::reader::read_case(toml, &mut |_: &str| Some(csv.clone()))
+            .expect("case");
+        let noise: Vec<f64> = (0..2000)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        (case.runs[0].clone(), (noise, vec![(1, 1000), (2, 1000)]))
+    }
+
+    #[test]
+    fn a_wheel_that_runs_into_lock_is_left_out_of_both_scores_with_its_guard_band() {
+        let (run, before) = stop();
+        let r_t = 0.3;
+        let sigma_w = 0.05;
+        // After: from 0.80 s to 0.85 s the model wheel slips 0.3 beyond the measured one (at
+        // v = 3.6 m/s, Δω = 0.3·3.6/0.3 = 3.6 rad/s = 72 σ), with a shoulder of 0.06 from 0.78 s.
+        let mut after = before.clone();
+        for i in 780..850 {
+            let v = 10.0 - 8.0 * i as f64 * 1e-3;
+            let dep = if i < 800 { 0.06 } else { 0.3 };
+            after.0[i] = dep * v / r_t / sigma_w;
+            after.0[1000 + i] = 40.0; // az_body leaves with the wheel
+        }
+        let mask = runaway_mask(&run, r_t, sigma_w, &before, &after).expect("a runaway");
+        let masked: Vec<usize> = (0..1000).filter(|i| mask[*i]).collect();
+        // The shoulder above half the threshold and 10 ms either side.
+        assert_eq!(
+            (masked[0], *masked.last().unwrap(), masked.len()),
+            (770, 859, 90)
+        );
+        // Symmetric: the same samples whether the runaway is in the model before or after.
+        assert_eq!(
+            runaway_mask(&run, r_t, sigma_w, &after, &before),
+            Some(mask.clone())
+        );
+        // Both scores leave them out, on every channel.
+        let (b, a) = (
+            without_samples(&before, &mask),
+            without_samples(&after, &mask),
+        );
+        assert!(b.0[775] == 0.0 && a.0[1000 + 800] == 0.0 && a.0[1000 + 860] != 0.0);
+        let mut lo = Loro::default();
+        lo.add_fold_masked(&before, &after, &[1, 2], Some(mask));
+        assert_eq!((lo.runaway_samples, lo.chan_scored[1]), (90, 910));
+        assert!((lo.shrink_all()).abs() < 1e-12, "{}", lo.shrink_all());
+        // A noise-sized difference is no runaway.
+        assert_eq!(runaway_mask(&run, r_t, sigma_w, &before, &before), None);
+    }
+
+    #[test]
+    fn a_replay_that_runs_away_over_a_fifth_of_the_run_is_scored_whole() {
+        let (run, before) = stop();
+        let mut after = before.clone();
+        for i in 500..750 {
+            after.0[i] = 200.0;
+        }
+        assert_eq!(runaway_mask(&run, 0.3, 0.05, &before, &after), None);
     }
 }
 
