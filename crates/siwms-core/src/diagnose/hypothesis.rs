@@ -1218,6 +1218,31 @@ pub(crate) fn test_effects(
                         keep_better(&mut fit, &st);
                     }
                 }
+                // The earlier effects with a shape (a damper's knee and slope beyond it) from
+                // their simplest form again, with the new effect at its screened start: an
+                // earlier effect fitted alone may have bent its shape to stand in for the new one
+                // (seed-2051 c005, a 65 N strut friction with a 2.0 damper asymmetry: the damper
+                // accepted first at a digressive slope 0.29 beyond a 0.22 m/s knee, a Coulomb
+                // step in all but name, and the friction added to it fitted 23 N).
+                if grid.is_none() {
+                    for j in 0..model.effects.len() {
+                        let id = model.effects[j].id;
+                        if id.shape_starts().is_empty() || hyp.held.iter().any(|(e, _)| *e == j) {
+                            continue;
+                        }
+                        let mut st = model.clone();
+                        for (q, v) in id.default_others().iter().enumerate() {
+                            if let Some(x) = st.effects[j].values.get_mut(q + 1) {
+                                *x = *v;
+                            }
+                        }
+                        if st == model {
+                            continue;
+                        }
+                        st.effects.push(s.start.clone());
+                        keep_better(&mut fit, &st);
+                    }
+                }
                 // The same starts from the prior nominal values, for the first effect: the
                 // calibration of the null model may have moved a nominal parameter to stand in
                 // for the effect (a strut friction read as extra damping, c_sus +11 %), and from
