@@ -2066,8 +2066,8 @@ type RunawayFn<'a> = dyn Fn(usize, &RunResid, &RunResid) -> Option<Vec<bool>> + 
 /// The held-out samples of run `run` (whitened ω residual `sigma_w` per unit, rows in the
 /// run's sample order) where the replayed wheel of `before` or `after` runs away from the
 /// measured one: an episode starts where the slip departure exceeds [`RUNAWAY_SLIP`] and
-/// spans the neighbouring samples above a quarter of it (the tyre force, and with it ax_body,
-/// leaves with the wheel). None when no sample runs away, when a residual has no ω channel,
+/// spans the neighbouring samples above half of it, plus [`RUNAWAY_GUARD_S`] either side (the
+/// tyre force, and with it ax_body, leaves with the wheel). None when no sample runs away, when a residual has no ω channel,
 /// or when the episodes would take more than [`RUNAWAY_MAX_SHARE`] of the run.
 fn runaway_mask(
     run: &super::reader::RunData,
@@ -2077,16 +2077,16 @@ fn runaway_mask(
     after: &RunResid,
 ) -> Option<Vec<bool>> {
     let v = run.col("v_vehicle")?;
-    let omega = |r: &RunResid| -> Option<Vec<f64>> {
+    fn omega(r: &RunResid) -> Option<&[f64]> {
         let mut i = 0;
         for (c, n) in &r.1 {
             if *c == 1 {
-                return Some(r.0[i..i + n].to_vec());
+                return Some(&r.0[i..i + n]);
             }
             i += n;
         }
         None
-    };
+    }
     let (wb, wa) = (omega(before)?, omega(after)?);
     if wb.len() != v.len() || wa.len() != v.len() || sigma_w.is_nan() || sigma_w <= 0.0 {
         return None;
