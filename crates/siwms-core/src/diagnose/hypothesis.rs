@@ -2038,37 +2038,16 @@ impl Loro {
     }
 }
 
-/// Departure of a replayed wheel's kinematic slip from the measured one, r_t·|Δω|/v (−), at
-/// which a held-out sample counts as a runaway of the open-loop wheel: past the friction peak
-/// the wheel-slip dynamics are unstable, and a replay window's reset (measured v and ω at its
-/// start, the ABS's measured command prescribed) does not hold a model wheel that a few
-/// newtons less of grip send into lock within the window. 0.1 is 5–30× the slip noise of the
-/// sensors (ω noise of 0.02 rad/s at 2–14 m/s) and twice the ABS's slip band about its target.
-/// Seed-2050 c000 (a strut friction at 16× the noise): the friction improved every 100-ms
-/// block of its ABS fold by 2–10× in ω but the last, at 1.4–1.5 s and 2 m/s, where the wheel
-/// ran away (ω energy 193 → 61 168, whitened); that block alone set a held-out loss of 48 %
-/// on all channels, and damper asymmetry was named instead.
-const RUNAWAY_SLIP: f64 = 0.1;
-
-/// Largest share of a held-out fold's samples the runaway mask may take out: beyond it, the
-/// replay's wheel runs away too often for a few unstable windows to be the explanation, and
-/// the fold is scored whole.
-const RUNAWAY_MAX_SHARE: f64 = 0.2;
-
-/// Guard band about a runaway episode (s): the sensors' filters (ax_body's 200 Hz, a few
-/// ms) carry the tyre force's departure to samples where the slip has not yet departed, or has
-/// been reset by the next replay window.
-const RUNAWAY_GUARD_S: f64 = 0.01;
-
 /// The runaway mask of a held-out fold of run k, given its residuals (before, after).
 type RunawayFn<'a> = dyn Fn(usize, &RunResid, &RunResid) -> Option<Vec<bool>> + 'a;
 
 /// The held-out samples of run `run` (whitened ω residual `sigma_w` per unit, rows in the
 /// run's sample order) where the replayed wheel of `before` or `after` runs away from the
-/// measured one: an episode starts where the slip departure exceeds [`RUNAWAY_SLIP`] and
-/// spans the neighbouring samples above half of it, plus [`RUNAWAY_GUARD_S`] either side (the
-/// tyre force, and with it ax_body, leaves with the wheel). None when no sample runs away, when a residual has no ω channel,
-/// or when the episodes would take more than [`RUNAWAY_MAX_SHARE`] of the run.
+/// measured one: the episodes of [`super::replay::runaway_episodes`] (slip departure above
+/// [`super::replay::RUNAWAY_SLIP`], widened by half of it and a guard band; the tyre force,
+/// and with it ax_body, leaves with the wheel). None when no sample runs away, when a residual
+/// has no ω channel, or when the episodes would take more than
+/// [`super::replay::RUNAWAY_MAX_SHARE`] of the run.
 fn runaway_mask(
     run: &super::reader::RunData,
     r_t: f64,
@@ -2097,28 +2076,7 @@ fn runaway_mask(
             r_t * dw / v[i].abs().max(crate::tire::SLIP_SPEED_FLOOR)
         })
         .collect();
-    let t = run.t();
-    let mut mask = vec![false; v.len()];
-    let mut any = false;
-    for i in 0..v.len() {
-        if dep[i] <= RUNAWAY_SLIP || mask[i] {
-            continue;
-        }
-        any = true;
-        let lo = (0..i)
-            .rev()
-            .find(|&j| dep[j] <= 0.5 * RUNAWAY_SLIP)
-            .map_or(0, |j| j + 1);
-        let hi = (i..v.len())
-            .find(|&j| dep[j] <= 0.5 * RUNAWAY_SLIP)
-            .unwrap_or(v.len());
-        // The sensors' filters spread the tyre force's departure over a few samples.
-        let lo = t[..lo].partition_point(|x| *x < t[lo] - RUNAWAY_GUARD_S);
-        let hi = hi + t[hi..].partition_point(|x| *x <= t[hi - 1] + RUNAWAY_GUARD_S);
-        mask[lo..hi].iter_mut().for_each(|m| *m = true);
-    }
-    let share = mask.iter().filter(|m| **m).count() as f64 / v.len().max(1) as f64;
-    (any && share <= RUNAWAY_MAX_SHARE).then_some(mask)
+    super::replay::runaway_episodes(run.t(), &dep)
 }
 
 /// `r` with the samples of `mask` zeroed on every channel (the convention of a fold of

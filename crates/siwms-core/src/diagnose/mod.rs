@@ -287,6 +287,13 @@ pub const ORDERS: [f64; 3] = [1.0, 2.0, 24.0];
 /// Relative bandwidth of the order tracking (±10 % of the order).
 pub const ORDER_REL_BW: f64 = 0.1;
 
+/// Smallest share of a channel's residual energy that an order must carry for its cell to be
+/// significant: a gap locked to the wheel angle takes a large part of the residual (the
+/// brake-torque ripples of seeds 2049–2053: 0.26–0.47 at order 2), while broadband gaps
+/// (a damper, a friction) reach the 1× and 2× cells only through the band the order sweeps
+/// (shares ≤ 0.1 there; white noise: a few per cent).
+pub const ORDER_MIN_SHARE: f64 = 0.1;
+
 /// One wheel-order cell: residual energy locked to the wheel angle.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct OrderCell {
@@ -296,34 +303,72 @@ pub struct OrderCell {
     pub order: f64,
     /// Frequency range the order swept over the runs, Hz.
     pub band_hz: [f64; 2],
-    /// Residual energy of the order over the expected noise + replay-floor energy.
+    /// Phase of the manoeuvre that holds most of the order's residual energy.
+    pub phase: String,
+    /// Residual energy of the order over the expected noise + replay-floor energy, pooled over
+    /// the runs (Σ E_r / Σ E_f).
     pub ratio_to_noise: f64,
     /// Order energy as a fraction of the residual energy over the same samples.
     pub share_of_residual: f64,
-    /// ratio_to_noise above the significance ratio of the gap map.
+    /// Above-floor order energy over the measured signal's order energy, square-rooted (an
+    /// RMS ratio, as [`Localisation::rel_to_signal`]).
+    pub rel_to_signal: f64,
+    /// The order's residual energy over its expected noise + floor energy in each run.
+    pub by_run: BTreeMap<String, f64>,
+    /// ratio_to_noise above the significance ratio of the gap map, share_of_residual at least
+    /// [`ORDER_MIN_SHARE`] and rel_to_signal at least [`DiagnoseOptions::model_tol`]: a gap of
+    /// its own, reported in the localisation (band `order_<k>x`) when the gap map has none
+    /// there.
     pub significant: bool,
+}
+
+impl OrderCell {
+    /// The cell as a localisation (band `order_<k>x` over the swept frequencies; share: the
+    /// order's share of the channel's residual).
+    pub fn as_localisation(&self) -> Localisation {
+        Localisation {
+            channel: self.channel.clone(),
+            band_hz: self.band_hz,
+            band: format!("order_{}x", self.order),
+            phase: self.phase.clone(),
+            share: self.share_of_residual,
+            ratio_to_noise: self.ratio_to_noise,
+            ratio_weighted: 0.0,
+            rel_to_signal: self.rel_to_signal,
+            by_run: self.by_run.clone(),
+            significant: self.significant,
+        }
+    }
 }
 
 /// The order map: each channel's residual tracked at [`ORDERS`] of the measured wheel angle
 /// (`diagnose::orders`), pooled over runs, against unit white noise through the same tracking
-/// times σ² plus the replay floor's order energy.
+/// times σ² plus the replay floor's order energy. The samples of a run's floor mask
+/// ([`RunSeries::floor_mask`]) are zeroed in its residual, floor and measured signal before
+/// the tracking (the noise's expected energy keeps them: conservative by at most the mask's
+/// share).
 fn order_cells(
     case: &Case,
     analysed: &[Analysed],
     opts: &DiagnoseOptions,
     floors: &BTreeMap<String, NoiseFloor>,
 ) -> Vec<OrderCell> {
+    const NO: usize = ORDERS.len();
+    let np = PHASES.len();
     let mut out = Vec::new();
     for (c, ch) in OUTPUTS.iter().enumerate() {
         let Some(fl) = floors.get(*ch) else { continue };
         let s2 = fl.rms * fl.rms;
-        let mut e = [0.0; ORDERS.len()];
-        let mut en = [0.0; ORDERS.len()];
-        let mut er = [0.0; ORDERS.len()];
+        let mut e = [0.0; NO];
+        let mut en = [0.0; NO];
+        let mut er = [0.0; NO];
+        let mut em = [0.0; NO];
+        let mut e_ph = vec![[0.0; NO]; np];
+        let mut by_run: [BTreeMap<String, f64>; NO] = Default::default();
         let mut fmin = f64::INFINITY;
         let mut fmax: f64 = 0.0;
         for a in analysed {
-            let Some(r) = &a.series.resid[c] else {
+            let (Some(r), Some(meas)) = (&a.series.resid[c], &a.series.meas[c]) else {
                 continue;
             };
             let Some(run) = case.runs.iter().find(|x| x.id == a.series.id) else {
@@ -333,25 +378,52 @@ fn order_cells(
                 continue;
             };
             let t = &a.series.t;
-            let (Ok(m), Ok(nz)) = (
-                orders::order_map(t, w, r, &ORDERS, ORDER_REL_BW),
+            let unmasked = |x: &[f64]| -> Vec<f64> {
+                x.iter()
+                    .enumerate()
+                    .map(|(i, v)| {
+                        if a.series.floor_mask.get(i) == Some(&true) {
+                            0.0
+                        } else {
+                            *v
+                        }
+                    })
+                    .collect()
+            };
+            let mu = mean(meas);
+            let m_c: Vec<f64> = meas.iter().map(|v| v - mu).collect();
+            let (Ok(m), Ok(nz), Ok(mm)) = (
+                orders::order_map(t, w, &unmasked(r), &ORDERS, ORDER_REL_BW),
                 orders::noise_order_energy(t, w, &ORDERS, ORDER_REL_BW, 0x0D0 + c as u64),
+                orders::order_map(t, w, &unmasked(&m_c), &ORDERS, ORDER_REL_BW),
             ) else {
                 continue;
             };
-            let fl_e = a
-                .series
-                .floor
-                .get(c)
-                .and_then(|f| orders::order_map(t, w, f, &ORDERS, ORDER_REL_BW).ok());
-            for k in 0..ORDERS.len() {
+            let fl_e =
+                a.series.floor.get(c).and_then(|f| {
+                    orders::order_map(t, w, &unmasked(f), &ORDERS, ORDER_REL_BW).ok()
+                });
+            for k in 0..NO {
+                let en_r = s2 * nz[k].energy + fl_e.as_ref().map_or(0.0, |f| f[k].energy);
                 e[k] += m[k].energy;
-                en[k] += s2 * nz[k].energy + fl_e.as_ref().map_or(0.0, |f| f[k].energy);
+                en[k] += en_r;
+                em[k] += mm[k].energy;
                 er[k] += if m[k].share > 0.0 {
                     m[k].energy / m[k].share
                 } else {
                     0.0
                 };
+                if en_r > 0.0 {
+                    by_run[k].insert(a.series.id.clone(), m[k].energy / en_r);
+                }
+                // Where the order's energy lies: a_k²/2 is its mean power per sample.
+                for (i, (env, ok)) in m[k].envelope.iter().zip(&m[k].valid).enumerate() {
+                    if *ok {
+                        if let Some(p) = a.series.phase.get(i) {
+                            e_ph[*p][k] += 0.5 * env * env;
+                        }
+                    }
+                }
             }
             let wmax = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let wmin = w
@@ -367,13 +439,23 @@ fn order_cells(
                 continue;
             }
             let ratio = e[k] / en[k];
+            let share = if er[k] > 0.0 { e[k] / er[k] } else { 0.0 };
+            let rel = ((e[k] - en[k]).max(0.0) / em[k].max(1e-300)).sqrt();
+            let p_max = (0..np)
+                .max_by(|x, y| e_ph[*x][k].total_cmp(&e_ph[*y][k]))
+                .unwrap_or(0);
             out.push(OrderCell {
                 channel: (*ch).to_string(),
                 order: *ord,
                 band_hz: [ord * fmin.min(fmax), ord * fmax],
+                phase: PHASES[p_max].to_string(),
                 ratio_to_noise: ratio,
-                share_of_residual: if er[k] > 0.0 { e[k] / er[k] } else { 0.0 },
-                significant: ratio > opts.sig_ratio,
+                share_of_residual: share,
+                rel_to_signal: rel,
+                by_run: core::mem::take(&mut by_run[k]),
+                significant: ratio > opts.sig_ratio
+                    && share >= ORDER_MIN_SHARE
+                    && rel >= opts.model_tol,
             });
         }
     }
@@ -620,6 +702,10 @@ pub struct RunSeries {
     /// command half a sample late, the calibrated factors off by ± `param_tol`) minus the nominal replay,
     /// through the sensor stage (empty when not computed).
     pub floor: Vec<Vec<f64>>,
+    /// Samples where the refined replay's wheel runs away from the nominal replay's
+    /// ([`replay::wheel_runaway`]; empty when it does not, or when the floor is not computed):
+    /// the gap map and the order map leave them out of residual, floor and noise alike.
+    pub floor_mask: Vec<bool>,
 }
 
 /// Everything the diagnosis produces.
@@ -934,8 +1020,8 @@ pub(crate) fn analyse_run_with(
 ) -> Result<Analysed> {
     let sim = replay::replay_with(&case.config, run, run_index, factors, effects, &opts.replay)?;
     let dt_m = median_dt(run.t());
-    let floor: Vec<Vec<f64>> = match floors {
-        None => vec![],
+    let (floor, floor_mask): (Vec<Vec<f64>>, Vec<bool>) = match floors {
+        None => (vec![], vec![]),
         Some(fl) => {
             let sv = fl.get("v_vehicle").map_or(0.0, |f| f.rms);
             let sw = fl.get("omega_wheel").map_or(0.0, |f| f.rms);
@@ -963,7 +1049,7 @@ pub(crate) fn analyse_run_with(
                 })
                 .collect();
             let alt = replay::replay_with(&fine, &shifted, run_index, &tilted, effects, &o2)?;
-            OUTPUTS
+            let fl = OUTPUTS
                 .iter()
                 .enumerate()
                 .map(|(k, ch)| {
@@ -972,7 +1058,20 @@ pub(crate) fn analyse_run_with(
                     let b = sensors::apply_filter(&spec, dt_m, &sim.ch[k]);
                     a.iter().zip(&b).map(|(x, y)| x - y).collect()
                 })
-                .collect()
+                .collect();
+            // Where the refined wheel runs away from the nominal one, the replay itself is
+            // undetermined: its floor there is one draw of a lock that a half-sample shift
+            // triggers or not (seed-2053 c002: two repeats of one stop, order-2 residual
+            // energy 728 and 725, floors 94 and 8.5).
+            let mask = replay::wheel_runaway(
+                run.t(),
+                run.col("v_vehicle").expect("req"),
+                &alt.ch[1],
+                &sim.ch[1],
+                case.config.tire.r_t,
+            )
+            .unwrap_or_default();
+            (fl, mask)
         }
     };
     let t = run.t().to_vec();
@@ -1151,6 +1250,7 @@ pub(crate) fn analyse_run_with(
             dt,
             window_starts: sim.window_starts,
             floor,
+            floor_mask,
         },
     })
 }
@@ -1475,6 +1575,9 @@ pub(crate) fn gap_of(
                     .get(c)
                     .map(|f| bandpass(f, a.series.dt, band.hz[0], band.hz[1]));
                 for (i, v) in rb.iter().enumerate() {
+                    if a.series.floor_mask.get(i) == Some(&true) {
+                        continue;
+                    }
                     let p = a.series.phase[i];
                     let k = (c * nb + b) * np + p;
                     e_res[k] += v * v;
@@ -1923,8 +2026,23 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         whiteness,
         indexes: indexes_mean,
     } = gap_of(case, &analysed, opts, &floors, &bands);
-    let localisation: Vec<Localisation> =
+    let order_map = order_cells(case, &analysed, opts, &floors);
+    let mut localisation: Vec<Localisation> =
         gap_map.iter().filter(|c| c.significant).cloned().collect();
+    // A gap locked to the wheel angle counts where the gap map does not already hold it: a
+    // ripple confined to the stops of one test condition, whose floors spread it below the
+    // gap map's ratio in every band (seed-2053 c002, a 65x brake-torque ripple).
+    for o in order_map.iter().filter(|o| o.significant) {
+        let held = localisation.iter().any(|c| {
+            c.channel == o.channel
+                && c.band_hz[0] < o.band_hz[1]
+                && o.band_hz[0] < c.band_hz[1]
+                && c.phase == o.phase
+        });
+        if !held {
+            localisation.push(o.as_localisation());
+        }
+    }
     let status = if localisation.is_empty() {
         "none"
     } else {
@@ -1935,7 +2053,6 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
         indexes: indexes_mean,
         cells: vec![],
     };
-    let order_map = order_cells(case, &analysed, opts, &floors);
     // 4. Part 2: which effect, and how far the gap shrinks with it.
     let part2 = Part2 {
         status: status.to_string(),
@@ -2316,18 +2433,23 @@ pub fn markdown(r: &Report) -> String {
     if !r.order_map.is_empty() {
         let _ = writeln!(
             s,
-            "## Wheel orders (residual locked to the wheel angle)\n\n| channel | order | Hz swept | E/E_noise | share of residual | significant |\n|---|---|---|---|---|---|"
+            "## Wheel orders (residual locked to the wheel angle)\n\nA significant order (E/E_noise above {}, at least {} of its channel's residual, above-floor RMS at least {} of the measured order's) is a gap of its own: reported in the localisation (band `order_<k>x`) when no significant cell of the gap map holds it.\n\n| channel | order | Hz swept | phase | E/E_noise | share of residual | rel. to signal | significant |\n|---|---|---|---|---|---|---|---|",
+            r.replay.get("sig_ratio").copied().unwrap_or(f64::NAN),
+            ORDER_MIN_SHARE,
+            r.replay.get("model_tol").copied().unwrap_or(f64::NAN),
         );
         for o in &r.order_map {
             let _ = writeln!(
                 s,
-                "| {} | {}× | {:.1}–{:.1} | {:.1} | {:.3} | {} |",
+                "| {} | {}× | {:.1}–{:.1} | {} | {:.1} | {:.3} | {:.3} | {} |",
                 o.channel,
                 o.order,
                 o.band_hz[0],
                 o.band_hz[1],
+                o.phase,
                 o.ratio_to_noise,
                 o.share_of_residual,
+                o.rel_to_signal,
                 o.significant
             );
         }

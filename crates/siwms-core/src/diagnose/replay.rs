@@ -400,6 +400,73 @@ pub fn onset_time(t: &[f64], t_cmd: &[f64], on: f64) -> f64 {
 /// Half-width (samples) of the local linear fit that gives the reset values.
 pub const RESET_HALF: usize = 3;
 
+/// Departure of a replayed wheel's kinematic slip from a reference wheel's, r_t·|Δω|/v (−),
+/// at which a sample counts as a runaway of the open-loop wheel: past the friction peak the
+/// wheel-slip dynamics are unstable, and a replay window's reset (measured v and ω at its
+/// start, the ABS's measured command prescribed) does not hold a model wheel that a few
+/// newtons less of grip send into lock within the window. 0.1 is 5–30× the slip noise of the
+/// sensors (ω noise of 0.02 rad/s at 2–14 m/s) and twice the ABS's slip band about its target.
+/// Seed-2050 c000 (a strut friction at 16× the noise): the friction improved every 100-ms
+/// block of its ABS fold by 2–10× in ω but the last, at 1.4–1.5 s and 2 m/s, where the wheel
+/// ran away (ω energy 193 → 61 168, whitened); that block alone set a held-out loss of 48 %
+/// on all channels, and damper asymmetry was named instead.
+pub(crate) const RUNAWAY_SLIP: f64 = 0.1;
+
+/// Largest share of a run's samples a runaway mask may take out: beyond it, the replay's
+/// wheel runs away too often for a few unstable windows to be the explanation, and the run is
+/// scored whole.
+pub(crate) const RUNAWAY_MAX_SHARE: f64 = 0.2;
+
+/// Guard band about a runaway episode (s): the sensors' filters (ax_body's 200 Hz, a few
+/// ms) carry the tyre force's departure to samples where the slip has not yet departed, or has
+/// been reset by the next replay window.
+pub(crate) const RUNAWAY_GUARD_S: f64 = 0.01;
+
+/// Runaway episodes of a slip departure `dep` (−, one value per sample at times `t`, s): an
+/// episode starts where `dep` exceeds [`RUNAWAY_SLIP`] and spans the neighbouring samples
+/// above half of it, plus [`RUNAWAY_GUARD_S`] either side. None when no sample runs away or
+/// when the episodes would take more than [`RUNAWAY_MAX_SHARE`] of the run.
+pub(crate) fn runaway_episodes(t: &[f64], dep: &[f64]) -> Option<Vec<bool>> {
+    let n = dep.len().min(t.len());
+    let mut mask = vec![false; n];
+    let mut any = false;
+    for i in 0..n {
+        if dep[i] <= RUNAWAY_SLIP || mask[i] {
+            continue;
+        }
+        any = true;
+        let lo = (0..i)
+            .rev()
+            .find(|&j| dep[j] <= 0.5 * RUNAWAY_SLIP)
+            .map_or(0, |j| j + 1);
+        let hi = (i..n).find(|&j| dep[j] <= 0.5 * RUNAWAY_SLIP).unwrap_or(n);
+        // The sensors' filters spread the tyre force's departure over a few samples.
+        let lo = t[..lo].partition_point(|x| *x < t[lo] - RUNAWAY_GUARD_S);
+        let hi = hi + t[hi..n].partition_point(|x| *x <= t[hi - 1] + RUNAWAY_GUARD_S);
+        mask[lo..hi].iter_mut().for_each(|m| *m = true);
+    }
+    let share = mask.iter().filter(|m| **m).count() as f64 / n.max(1) as f64;
+    (any && share <= RUNAWAY_MAX_SHARE).then_some(mask)
+}
+
+/// The runaway episodes ([`runaway_episodes`]) of a replayed wheel `omega_a` (rad/s) against a
+/// reference wheel `omega_b` on a vehicle at speed `v` (m/s), tyre radius `r_t` (m): slip
+/// departure r_t·|ω_a − ω_b|/max(|v|, [`crate::tire::SLIP_SPEED_FLOOR`]).
+pub(crate) fn wheel_runaway(
+    t: &[f64],
+    v: &[f64],
+    omega_a: &[f64],
+    omega_b: &[f64],
+    r_t: f64,
+) -> Option<Vec<bool>> {
+    let dep: Vec<f64> = v
+        .iter()
+        .zip(omega_a.iter().zip(omega_b))
+        .map(|(v, (a, b))| r_t * (a - b).abs() / v.abs().max(crate::tire::SLIP_SPEED_FLOOR))
+        .collect();
+    runaway_episodes(t, &dep)
+}
+
 /// Value at `t0` of the least-squares line through (t, x).
 pub fn local_fit(t: &[f64], x: &[f64], t0: f64) -> f64 {
     let n = t.len() as f64;

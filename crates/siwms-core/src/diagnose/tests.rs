@@ -1380,3 +1380,158 @@ road = { iso_class = "B" }
     let runs = [&base, &faster, &rep, &motor, &wet, &road];
     assert_eq!(conditions(&runs), vec![0, 1, 0, 2, 3, 4]);
 }
+
+/// The design of seed-2053 c002: two repeats of a 56 km/h ABS stop on dry cement, a cruise and
+/// a coast-down, all with their own roads; noise and perturbed parameters as there.
+fn ripple_design_toml(effects: &str) -> String {
+    format!(
+        r#"
+name = "ripple design"
+seed = 1530520117
+sample_rate_hz = 1000.0
+truth_dt = 1e-5
+t_cruise = 0.3
+[perturb]
+c_sus = 0.937
+k_sus = 0.932
+m_s = 0.927
+mu_scale = 0.958
+[sensors]
+v_vehicle = {{ noise_rms = 0.0085 }}
+omega_wheel = {{ noise_rms = 0.0226 }}
+az_body = {{ noise_rms = 0.0242, bandwidth_hz = 200.0 }}
+ax_body = {{ noise_rms = 0.0181, bandwidth_hz = 200.0 }}
+Fz_tire = {{ noise_rms = 16.3 }}
+z_susp = {{ noise_rms = 1.35e-4 }}
+az_axle = {{ noise_rms = 0.1, bandwidth_hz = 400.0 }}
+[effects]
+{effects}
+[[run]]
+id = "r0_b56_B_cement"
+manoeuvre = "abs_braking"
+v0_kmh = 56.0
+surface = "dry_cement"
+road_class = "B"
+road_seed = 340982829
+duration_s = 1.0
+noise_seed = 0
+[[run]]
+id = "r1_b56_B_cement"
+manoeuvre = "abs_braking"
+v0_kmh = 56.0
+surface = "dry_cement"
+road_class = "B"
+road_seed = 340982829
+duration_s = 1.0
+noise_seed = 1
+[[run]]
+id = "r2_c53_C"
+manoeuvre = "constant_speed"
+v0_kmh = 52.6
+surface = "dry_cement"
+road_class = "C"
+road_seed = 317198886
+duration_s = 1.0
+[[run]]
+id = "r3_d45_C"
+manoeuvre = "coast_down"
+v0_kmh = 44.7
+surface = "wet_asphalt"
+road_class = "C"
+road_seed = 630454479
+duration_s = 1.0
+"#
+    )
+}
+
+/// A brake-torque ripple (out of the library: 2.8 % at twice per revolution, 65× the noise on
+/// ω) on the two repeats of one stop shows in no cell of the gap map above its floor — the
+/// open-loop wheel's replay floor is large in every band of those stops — but it is locked to
+/// the wheel angle: the order map finds it at order 2 (most of ω's residual), and the case is
+/// `unexplained` with that cell, where it was `none` (seed-2053 c002). The same design without
+/// the ripple is `none` with every order cell at the noise (the 14 nulls of seeds 2050–2053 and
+/// their regenerations: at most 1.8×).
+#[test]
+fn a_ripple_locked_to_the_wheel_angle_is_a_gap_of_the_order_map() {
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..DiagnoseOptions::default()
+    };
+    let (null, _) = case_from(&ripple_design_toml(""));
+    let d = diagnose(&null, &opts).unwrap();
+    assert_eq!(d.report.status, "none", "{:?}", d.report.localisation);
+    let worst = d
+        .report
+        .order_map
+        .iter()
+        .fold(0.0f64, |m, o| m.max(o.ratio_to_noise));
+    assert!(worst < 4.0, "null order map at {worst}");
+    let (case, _) = case_from(&ripple_design_toml(
+        "brake_torque_ripple = { amplitude = 0.0283, order = 2.0 }",
+    ));
+    let d = diagnose(&case, &opts).unwrap();
+    for o in &d.report.order_map {
+        eprintln!(
+            "{} {}x {} ratio {:.1} share {:.3} rel {:.3} {}",
+            o.channel,
+            o.order,
+            o.phase,
+            o.ratio_to_noise,
+            o.share_of_residual,
+            o.rel_to_signal,
+            o.significant
+        );
+    }
+    assert_eq!(d.report.status, "unexplained");
+    let cell = d
+        .report
+        .localisation
+        .iter()
+        .find(|c| c.band == "order_2x" && c.channel == "omega_wheel")
+        .expect("the ripple's order cell");
+    assert!(cell.ratio_to_noise > 2.0 * opts.sig_ratio, "{cell:?}");
+    assert!(cell.share > 0.3, "{cell:?}");
+    assert!(cell.phase.starts_with("abs_"), "{cell:?}");
+    // Both repeats carry it well above their floors.
+    assert!(cell.by_run.len() >= 2 && cell.by_run["r0_b56_B_cement"] > opts.sig_ratio);
+    assert!(cell.by_run["r1_b56_B_cement"] > opts.sig_ratio);
+}
+
+/// The floor's runaway mask ([`replay::wheel_runaway`]): a refined wheel that departs from the
+/// nominal one by 0.2 in slip over 50 ms is cut out with its shoulders above half the
+/// threshold and a 10-ms guard either side; a departure of 0.04 (the ABS's slip band) is not a
+/// runaway, and one over a third of the run is too common to be cut out.
+#[test]
+fn the_floor_mask_takes_out_a_wheel_that_runs_away_from_the_nominal_replay() {
+    let n = 1000;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
+    let (r_t, v) = (0.3, vec![10.0; n]);
+    let base: Vec<f64> = v.iter().map(|v| v / r_t).collect();
+    let depart = |slip: &dyn Fn(usize) -> f64| -> Vec<f64> {
+        base.iter()
+            .enumerate()
+            .map(|(i, w)| w - slip(i) * 10.0 / r_t)
+            .collect()
+    };
+    // 0.2 over 500..550, 0.07 on its shoulders 490..500 and 550..560.
+    let a = depart(&|i| match i {
+        500..=549 => 0.2,
+        490..=499 | 550..=559 => 0.07,
+        _ => 0.0,
+    });
+    let m = replay::wheel_runaway(&t, &v, &a, &base, r_t).expect("a runaway");
+    let first = m.iter().position(|x| *x).unwrap();
+    let last = m.iter().rposition(|x| *x).unwrap();
+    assert_eq!(
+        (first, last),
+        (480, 569),
+        "shoulders and a 10-sample guard either side"
+    );
+    assert_eq!(m.iter().filter(|x| **x).count(), 90);
+    // Symmetric in the two wheels.
+    assert_eq!(replay::wheel_runaway(&t, &v, &base, &a, r_t), Some(m));
+    let small = depart(&|i| if (300..700).contains(&i) { 0.04 } else { 0.0 });
+    assert_eq!(replay::wheel_runaway(&t, &v, &small, &base, r_t), None);
+    let wide = depart(&|i| if (100..450).contains(&i) { 0.2 } else { 0.0 });
+    assert_eq!(replay::wheel_runaway(&t, &v, &wide, &base, r_t), None);
+}
