@@ -113,13 +113,18 @@ pub struct LibrarySpec {
     pub delays: Vec<f64>,
     /// Add the products displacement × input.
     pub products: bool,
+    /// Add the products input × sin(kθ), input × cos(kθ) for every harmonic k (needs an
+    /// angle): a force that the input carries modulated by the angle, e.g. a brake torque with
+    /// a ripple per wheel revolution (disc thickness variation, runout).
+    pub input_harmonics: bool,
     /// Add a constant column "1" (an offset force).
     pub constant: bool,
 }
 
 impl LibrarySpec {
     /// The standard library for the given signal names: dead zones 1, 3 mm, ε = 3, 10, 30 mm/s,
-    /// harmonics 1, 2, 3, delays 10 and 30 ms, products on, no constant.
+    /// harmonics 1, 2, 3, delays 10 and 30 ms, products (displacement × input and input ×
+    /// harmonics) on, no constant.
     pub fn standard(
         displacement: Option<&str>,
         velocity: Option<&str>,
@@ -136,6 +141,7 @@ impl LibrarySpec {
             harmonics: vec![1, 2, 3],
             delays: vec![0.01, 0.03],
             products: true,
+            input_harmonics: true,
             constant: false,
         }
     }
@@ -161,7 +167,7 @@ fn check_finite(name: &str, x: &[f64]) -> Result<()> {
 /// Builds the candidate features of one run from its signals (pure; see [`LibrarySpec`]).
 ///
 /// Columns, in order: "1" (when `constant`), δ, δ², δ³, dz(δ, c)…, δ̇, δ̇|δ̇|, tanh(δ̇/ε)…,
-/// sin(kθ), cos(kθ)…, then per input u, u(t − d)…, δ·u. Errors on a missing signal,
+/// sin(kθ), cos(kθ)…, then per input u, u(t − d)…, δ·u, u·sin(kθ), u·cos(kθ)…. Errors on a missing signal,
 /// mismatched lengths, non-finite samples, a bad `dt`, ε ≤ 0, c < 0 or d < 0.
 pub fn build_library(run: &RunSignals, spec: &LibrarySpec) -> Result<Vec<Feature>> {
     if !(run.dt.is_finite() && run.dt > 0.0) {
@@ -259,6 +265,27 @@ pub fn build_library(run: &RunSignals, spec: &LibrarySpec) -> Result<Vec<Feature
                     format!("{dn}*{name}"),
                     x.iter().zip(u).map(|(a, b)| a * b).collect(),
                 ));
+            }
+        }
+        if spec.input_harmonics {
+            if let Some(an) = &spec.angle {
+                let th = run.get(an)?;
+                for &k in &spec.harmonics {
+                    let kf = k as f64;
+                    let lab = if k == 1 {
+                        an.clone()
+                    } else {
+                        format!("{k} {an}")
+                    };
+                    out.push(Feature::new(
+                        format!("{name}*sin({lab})"),
+                        th.iter().zip(u).map(|(a, b)| b * (kf * a).sin()).collect(),
+                    ));
+                    out.push(Feature::new(
+                        format!("{name}*cos({lab})"),
+                        th.iter().zip(u).map(|(a, b)| b * (kf * a).cos()).collect(),
+                    ));
+                }
             }
         }
     }
@@ -952,10 +979,10 @@ mod tests {
     }
 
     #[test]
-    fn library_has_twenty_readable_columns() {
+    fn library_has_twenty_six_readable_columns() {
         let lib = library(&[signals(1)]);
         let names: Vec<&str> = lib[0].iter().map(|f| f.name.as_str()).collect();
-        assert_eq!(names.len(), 20, "{names:?}");
+        assert_eq!(names.len(), 26, "{names:?}");
         for n in [
             "delta^3",
             "dz(delta,0.003)",
@@ -965,9 +992,16 @@ mod tests {
             "cos(2 theta)",
             "u(t-0.010)",
             "delta*u",
+            "u*sin(2 theta)",
+            "u*cos(theta)",
         ] {
             assert!(names.contains(&n), "{n} missing from {names:?}");
         }
+        // The input modulated by the angle.
+        let sig = signals(1);
+        let (u, th) = (col(&lib[0], "u"), sig.get("theta").unwrap());
+        let us = col(&lib[0], "u*sin(3 theta)");
+        assert_eq!(us[50], u[50] * (3.0 * th[50]).sin());
         // The delayed input is the input shifted by 5 samples (10 ms at 2 ms).
         let u = col(&lib[0], "u");
         let ud = col(&lib[0], "u(t-0.010)");
