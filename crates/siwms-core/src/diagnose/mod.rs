@@ -315,10 +315,15 @@ pub struct OrderCell {
     pub rel_to_signal: f64,
     /// The order's residual energy over its expected noise + floor energy in each run.
     pub by_run: BTreeMap<String, f64>,
-    /// ratio_to_noise above the significance ratio of the gap map, share_of_residual at least
-    /// [`ORDER_MIN_SHARE`] and rel_to_signal at least [`DiagnoseOptions::model_tol`]: a gap of
-    /// its own, reported in the localisation (band `order_<k>x`) when the gap map has none
-    /// there.
+    /// The pooled ratio over all runs but the one with the largest ratio (0 with one run): an
+    /// order gap must be replicated, as a wheel-angle-locked force is in every run it acts in,
+    /// while one run's replay that parts from the measured wheel carries broadband energy into
+    /// every order band of that run alone.
+    pub ratio_without_top_run: f64,
+    /// ratio_to_noise and ratio_without_top_run above the significance ratio of the gap map,
+    /// share_of_residual at least [`ORDER_MIN_SHARE`] and rel_to_signal at least
+    /// [`DiagnoseOptions::model_tol`]: a gap of its own, reported in the localisation (band
+    /// `order_<k>x`) when the gap map has none there.
     pub significant: bool,
 }
 
@@ -365,6 +370,8 @@ fn order_cells(
         let mut em = [0.0; NO];
         let mut e_ph = vec![[0.0; NO]; np];
         let mut by_run: [BTreeMap<String, f64>; NO] = Default::default();
+        // Per run (E_r, E_f) of each order, for the ratio without the top run.
+        let mut per_run: [Vec<(f64, f64)>; NO] = Default::default();
         let mut fmin = f64::INFINITY;
         let mut fmax: f64 = 0.0;
         for a in analysed {
@@ -415,6 +422,7 @@ fn order_cells(
                 };
                 if en_r > 0.0 {
                     by_run[k].insert(a.series.id.clone(), m[k].energy / en_r);
+                    per_run[k].push((m[k].energy, en_r));
                 }
                 // Where the order's energy lies: a_k²/2 is its mean power per sample.
                 for (i, (env, ok)) in m[k].envelope.iter().zip(&m[k].valid).enumerate() {
@@ -444,6 +452,16 @@ fn order_cells(
             let p_max = (0..np)
                 .max_by(|x, y| e_ph[*x][k].total_cmp(&e_ph[*y][k]))
                 .unwrap_or(0);
+            let top = per_run[k]
+                .iter()
+                .max_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1)))
+                .copied();
+            let without_top = match top {
+                Some((et, ft)) if per_run[k].len() >= 2 && en[k] - ft > 0.0 => {
+                    (e[k] - et) / (en[k] - ft)
+                }
+                _ => 0.0,
+            };
             out.push(OrderCell {
                 channel: (*ch).to_string(),
                 order: *ord,
@@ -453,7 +471,9 @@ fn order_cells(
                 share_of_residual: share,
                 rel_to_signal: rel,
                 by_run: core::mem::take(&mut by_run[k]),
+                ratio_without_top_run: without_top,
                 significant: ratio > opts.sig_ratio
+                    && without_top > opts.sig_ratio
                     && share >= ORDER_MIN_SHARE
                     && rel >= opts.model_tol,
             });
@@ -704,7 +724,7 @@ pub struct RunSeries {
     pub floor: Vec<Vec<f64>>,
     /// Samples where the refined replay's wheel runs away from the nominal replay's
     /// ([`replay::wheel_runaway`]; empty when it does not, or when the floor is not computed):
-    /// the gap map and the order map leave them out of residual, floor and noise alike.
+    /// the order map leaves them out of residual, floor and measured signal.
     pub floor_mask: Vec<bool>,
 }
 
@@ -1575,9 +1595,6 @@ pub(crate) fn gap_of(
                     .get(c)
                     .map(|f| bandpass(f, a.series.dt, band.hz[0], band.hz[1]));
                 for (i, v) in rb.iter().enumerate() {
-                    if a.series.floor_mask.get(i) == Some(&true) {
-                        continue;
-                    }
                     let p = a.series.phase[i];
                     let k = (c * nb + b) * np + p;
                     e_res[k] += v * v;
@@ -2433,7 +2450,7 @@ pub fn markdown(r: &Report) -> String {
     if !r.order_map.is_empty() {
         let _ = writeln!(
             s,
-            "## Wheel orders (residual locked to the wheel angle)\n\nA significant order (E/E_noise above {}, at least {} of its channel's residual, above-floor RMS at least {} of the measured order's) is a gap of its own: reported in the localisation (band `order_<k>x`) when no significant cell of the gap map holds it.\n\n| channel | order | Hz swept | phase | E/E_noise | share of residual | rel. to signal | significant |\n|---|---|---|---|---|---|---|---|",
+            "## Wheel orders (residual locked to the wheel angle)\n\nA significant order (E/E_noise above {} pooled and without its top run, at least {} of its channel's residual, above-floor RMS at least {} of the measured order's) is a gap of its own: reported in the localisation (band `order_<k>x`) when no significant cell of the gap map holds it.\n\n| channel | order | Hz swept | phase | E/E_noise | without the top run | share of residual | rel. to signal | significant |\n|---|---|---|---|---|---|---|---|---|",
             r.replay.get("sig_ratio").copied().unwrap_or(f64::NAN),
             ORDER_MIN_SHARE,
             r.replay.get("model_tol").copied().unwrap_or(f64::NAN),
@@ -2441,13 +2458,14 @@ pub fn markdown(r: &Report) -> String {
         for o in &r.order_map {
             let _ = writeln!(
                 s,
-                "| {} | {}× | {:.1}–{:.1} | {} | {:.1} | {:.3} | {:.3} | {} |",
+                "| {} | {}× | {:.1}–{:.1} | {} | {:.1} | {:.1} | {:.3} | {:.3} | {} |",
                 o.channel,
                 o.order,
                 o.band_hz[0],
                 o.band_hz[1],
                 o.phase,
                 o.ratio_to_noise,
+                o.ratio_without_top_run,
                 o.share_of_residual,
                 o.rel_to_signal,
                 o.significant

@@ -1492,9 +1492,142 @@ fn a_ripple_locked_to_the_wheel_angle_is_a_gap_of_the_order_map() {
     assert!(cell.ratio_to_noise > 2.0 * opts.sig_ratio, "{cell:?}");
     assert!(cell.share > 0.3, "{cell:?}");
     assert!(cell.phase.starts_with("abs_"), "{cell:?}");
-    // Both repeats carry it well above their floors.
+    // Both repeats carry it well above their floors: replicated, it stands without either.
     assert!(cell.by_run.len() >= 2 && cell.by_run["r0_b56_B_cement"] > opts.sig_ratio);
     assert!(cell.by_run["r1_b56_B_cement"] > opts.sig_ratio);
+    let o = d
+        .report
+        .order_map
+        .iter()
+        .find(|o| o.channel == "omega_wheel" && o.order == 2.0)
+        .unwrap();
+    assert!(o.ratio_without_top_run > opts.sig_ratio, "{o:?}");
+}
+
+/// A null whose replay parts from the measured wheel in one run alone (regenerated from the
+/// design of seed-2054 c009, six runs with their roads measured in time: at low speed in
+/// r4, 220–480× the floor in ω's bearing band and orders): that run's broadband energy fills
+/// every order band, but it is one run — without it the order sits at the noise — so no order
+/// cell is significant and the case is `none`.
+#[test]
+fn a_gap_of_one_run_alone_is_not_an_order_gap() {
+    let mut runs = String::new();
+    for (id, man, v0, surf, class, seed, noise) in [
+        (
+            "r0_b45_C_cement",
+            "abs_braking",
+            44.6,
+            "dry_cement",
+            "C",
+            1916823579u64,
+            0,
+        ),
+        (
+            "r1_b45_C_cement",
+            "abs_braking",
+            44.6,
+            "dry_cement",
+            "C",
+            1916823579,
+            1,
+        ),
+        (
+            "r2_c48_B",
+            "constant_speed",
+            47.9,
+            "wet_asphalt",
+            "B",
+            1238838320,
+            0,
+        ),
+        (
+            "r3_b46_B_dry",
+            "abs_braking",
+            45.5,
+            "dry_asphalt",
+            "B",
+            664387280,
+            0,
+        ),
+        (
+            "r4_b43_C_dry",
+            "abs_braking",
+            42.8,
+            "dry_asphalt",
+            "C",
+            1476356836,
+            0,
+        ),
+        (
+            "r5_b50_C_cement",
+            "abs_braking",
+            50.4,
+            "dry_cement",
+            "C",
+            2142958091,
+            0,
+        ),
+    ] {
+        runs.push_str(&format!(
+            "[[run]]\nid = \"{id}\"\nmanoeuvre = \"{man}\"\nv0_kmh = {v0}\nsurface = \"{surf}\"\n\
+             road_class = \"{class}\"\nroad_seed = {seed}\nduration_s = 1.0\nnoise_seed = {noise}\n\
+             road_output = \"road_z\"\n"
+        ));
+    }
+    let toml = format!(
+        r#"
+name = "null of the seed-2054 c009 design"
+seed = 1224906667
+sample_rate_hz = 1000.0
+truth_dt = 1e-5
+t_cruise = 0.3
+[perturb]
+c_sus = 0.948
+k_sus = 0.963
+m_s = 1.069
+mu_scale = 1.0135
+[sensors]
+v_vehicle = {{ noise_rms = 0.00567 }}
+omega_wheel = {{ noise_rms = 0.0164 }}
+az_body = {{ noise_rms = 0.0233, bandwidth_hz = 200.0 }}
+ax_body = {{ noise_rms = 0.0211, bandwidth_hz = 200.0 }}
+Fz_tire = {{ noise_rms = 8.2 }}
+z_susp = {{ noise_rms = 7.33e-5 }}
+az_axle = {{ noise_rms = 0.0703, bandwidth_hz = 400.0 }}
+[effects]
+{runs}"#
+    );
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..DiagnoseOptions::default()
+    };
+    let (case, _) = case_from(&toml);
+    let d = diagnose(&case, &opts).unwrap();
+    for o in &d.report.order_map {
+        eprintln!(
+            "{} {}x ratio {:.1} without top {:.1} share {:.3} {:?}",
+            o.channel,
+            o.order,
+            o.ratio_to_noise,
+            o.ratio_without_top_run,
+            o.share_of_residual,
+            o.by_run
+        );
+    }
+    assert_eq!(d.report.status, "none", "{:?}", d.report.localisation);
+    assert!(d.report.order_map.iter().all(|o| !o.significant));
+    let worst = d
+        .report
+        .order_map
+        .iter()
+        .max_by(|a, b| a.ratio_to_noise.total_cmp(&b.ratio_to_noise))
+        .unwrap();
+    assert_eq!(worst.channel, "omega_wheel");
+    assert!(
+        worst.by_run["r4_b43_C_dry"] > 10.0 * opts.sig_ratio,
+        "{worst:?}"
+    );
+    assert!(worst.ratio_without_top_run < 4.0, "{worst:?}");
 }
 
 /// The floor's runaway mask ([`replay::wheel_runaway`]): a refined wheel that departs from the
