@@ -369,9 +369,8 @@ fn order_cells(
         let mut er = [0.0; NO];
         let mut em = [0.0; NO];
         let mut e_ph = vec![[0.0; NO]; np];
-        let mut by_run: [BTreeMap<String, f64>; NO] = Default::default();
-        // Per run (E_r, E_f) of each order, for the ratio without the top run.
-        let mut per_run: [Vec<(f64, f64)>; NO] = Default::default();
+        // Per run (id, E_r, E_f) of each order: its ratio, and the pooling without the top run.
+        let mut per_run: [Vec<(&str, f64, f64)>; NO] = Default::default();
         let mut fmin = f64::INFINITY;
         let mut fmax: f64 = 0.0;
         for a in analysed {
@@ -386,15 +385,10 @@ fn order_cells(
             };
             let t = &a.series.t;
             let unmasked = |x: &[f64]| -> Vec<f64> {
+                let mask = &a.series.floor_mask;
                 x.iter()
                     .enumerate()
-                    .map(|(i, v)| {
-                        if a.series.floor_mask.get(i) == Some(&true) {
-                            0.0
-                        } else {
-                            *v
-                        }
-                    })
+                    .map(|(i, v)| if mask.get(i) == Some(&true) { 0.0 } else { *v })
                     .collect()
             };
             let mu = mean(meas);
@@ -421,8 +415,7 @@ fn order_cells(
                     0.0
                 };
                 if en_r > 0.0 {
-                    by_run[k].insert(a.series.id.clone(), m[k].energy / en_r);
-                    per_run[k].push((m[k].energy, en_r));
+                    per_run[k].push((&a.series.id, m[k].energy, en_r));
                 }
                 // Where the order's energy lies: a_k²/2 is its mean power per sample.
                 for (i, (env, ok)) in m[k].envelope.iter().zip(&m[k].valid).enumerate() {
@@ -454,10 +447,9 @@ fn order_cells(
                 .unwrap_or(0);
             let top = per_run[k]
                 .iter()
-                .max_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1)))
-                .copied();
+                .max_by(|a, b| (a.1 / a.2).total_cmp(&(b.1 / b.2)));
             let without_top = match top {
-                Some((et, ft)) if per_run[k].len() >= 2 && en[k] - ft > 0.0 => {
+                Some((_, et, ft)) if per_run[k].len() >= 2 && en[k] - ft > 0.0 => {
                     (e[k] - et) / (en[k] - ft)
                 }
                 _ => 0.0,
@@ -470,7 +462,10 @@ fn order_cells(
                 ratio_to_noise: ratio,
                 share_of_residual: share,
                 rel_to_signal: rel,
-                by_run: core::mem::take(&mut by_run[k]),
+                by_run: per_run[k]
+                    .iter()
+                    .map(|(id, er, ef)| ((*id).to_string(), er / ef))
+                    .collect(),
                 ratio_without_top_run: without_top,
                 significant: ratio > opts.sig_ratio
                     && without_top > opts.sig_ratio

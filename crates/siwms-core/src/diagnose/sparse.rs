@@ -164,6 +164,15 @@ fn check_finite(name: &str, x: &[f64]) -> Result<()> {
     }
 }
 
+/// The argument of the k-th harmonic of angle `name` in a column name: "theta", "2 theta".
+fn harmonic_label(name: &str, k: u32) -> String {
+    if k == 1 {
+        name.to_string()
+    } else {
+        format!("{k} {name}")
+    }
+}
+
 /// Builds the candidate features of one run from its signals (pure; see [`LibrarySpec`]).
 ///
 /// Columns, in order: "1" (when `constant`), δ, δ², δ³, dz(δ, c)…, δ̇, δ̇|δ̇|, tanh(δ̇/ε)…,
@@ -233,11 +242,7 @@ pub fn build_library(run: &RunSignals, spec: &LibrarySpec) -> Result<Vec<Feature
         let th = run.get(name)?;
         for &k in &spec.harmonics {
             let kf = k as f64;
-            let lab = if k == 1 {
-                name.clone()
-            } else {
-                format!("{k} {name}")
-            };
+            let lab = harmonic_label(name, k);
             out.push(Feature::new(
                 format!("sin({lab})"),
                 map(th, &|a| (kf * a).sin()),
@@ -272,11 +277,7 @@ pub fn build_library(run: &RunSignals, spec: &LibrarySpec) -> Result<Vec<Feature
                 let th = run.get(an)?;
                 for &k in &spec.harmonics {
                     let kf = k as f64;
-                    let lab = if k == 1 {
-                        an.clone()
-                    } else {
-                        format!("{k} {an}")
-                    };
+                    let lab = harmonic_label(an, k);
                     out.push(Feature::new(
                         format!("{name}*sin({lab})"),
                         th.iter().zip(u).map(|(a, b)| b * (kf * a).sin()).collect(),

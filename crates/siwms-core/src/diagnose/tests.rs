@@ -1381,66 +1381,107 @@ road = { iso_class = "B" }
     assert_eq!(conditions(&runs), vec![0, 1, 0, 2, 3, 4]);
 }
 
-/// The design of seed-2053 c002: two repeats of a 56 km/h ABS stop on dry cement, a cruise and
-/// a coast-down, all with their own roads; noise and perturbed parameters as there.
-fn ripple_design_toml(effects: &str) -> String {
-    format!(
+/// One run of a generated campaign (1 s): id, manoeuvre, v0 (km/h), surface, ISO road class,
+/// road seed, noise seed.
+type RunRow<'a> = (&'a str, &'a str, f64, &'a str, &'a str, u64, u64);
+
+/// A generator config at 1 kHz: the perturbation factors (c_sus, k_sus, m_s, mu_scale), the
+/// sensors' noise RMS in [`OUTPUTS`] order (accelerometers at 200 Hz, the axle's at 400 Hz),
+/// `effects` (TOML under `[effects]`), the runs, and `road_output` on every run when given.
+fn campaign_toml(
+    seed: u64,
+    perturb: [f64; 4],
+    noise: [f64; 7],
+    effects: &str,
+    rows: &[RunRow],
+    road_output: Option<&str>,
+) -> String {
+    let [c_sus, k_sus, m_s, mu] = perturb;
+    let [v, w, az, ax, fz, z, aza] = noise;
+    let mut s = format!(
         r#"
-name = "ripple design"
-seed = 1530520117
+name = "campaign"
+seed = {seed}
 sample_rate_hz = 1000.0
 truth_dt = 1e-5
 t_cruise = 0.3
 [perturb]
-c_sus = 0.937
-k_sus = 0.932
-m_s = 0.927
-mu_scale = 0.958
+c_sus = {c_sus}
+k_sus = {k_sus}
+m_s = {m_s}
+mu_scale = {mu}
 [sensors]
-v_vehicle = {{ noise_rms = 0.0085 }}
-omega_wheel = {{ noise_rms = 0.0226 }}
-az_body = {{ noise_rms = 0.0242, bandwidth_hz = 200.0 }}
-ax_body = {{ noise_rms = 0.0181, bandwidth_hz = 200.0 }}
-Fz_tire = {{ noise_rms = 16.3 }}
-z_susp = {{ noise_rms = 1.35e-4 }}
-az_axle = {{ noise_rms = 0.1, bandwidth_hz = 400.0 }}
+v_vehicle = {{ noise_rms = {v} }}
+omega_wheel = {{ noise_rms = {w} }}
+az_body = {{ noise_rms = {az}, bandwidth_hz = 200.0 }}
+ax_body = {{ noise_rms = {ax}, bandwidth_hz = 200.0 }}
+Fz_tire = {{ noise_rms = {fz} }}
+z_susp = {{ noise_rms = {z} }}
+az_axle = {{ noise_rms = {aza}, bandwidth_hz = 400.0 }}
 [effects]
 {effects}
-[[run]]
-id = "r0_b56_B_cement"
-manoeuvre = "abs_braking"
-v0_kmh = 56.0
-surface = "dry_cement"
-road_class = "B"
-road_seed = 340982829
-duration_s = 1.0
-noise_seed = 0
-[[run]]
-id = "r1_b56_B_cement"
-manoeuvre = "abs_braking"
-v0_kmh = 56.0
-surface = "dry_cement"
-road_class = "B"
-road_seed = 340982829
-duration_s = 1.0
-noise_seed = 1
-[[run]]
-id = "r2_c53_C"
-manoeuvre = "constant_speed"
-v0_kmh = 52.6
-surface = "dry_cement"
-road_class = "C"
-road_seed = 317198886
-duration_s = 1.0
-[[run]]
-id = "r3_d45_C"
-manoeuvre = "coast_down"
-v0_kmh = 44.7
-surface = "wet_asphalt"
-road_class = "C"
-road_seed = 630454479
-duration_s = 1.0
 "#
+    );
+    for (id, man, v0, surf, class, road_seed, noise_seed) in rows {
+        s.push_str(&format!(
+            "[[run]]\nid = \"{id}\"\nmanoeuvre = \"{man}\"\nv0_kmh = {v0}\nsurface = \"{surf}\"\n\
+             road_class = \"{class}\"\nroad_seed = {road_seed}\nduration_s = 1.0\n\
+             noise_seed = {noise_seed}\n"
+        ));
+        if let Some(o) = road_output {
+            s.push_str(&format!("road_output = \"{o}\"\n"));
+        }
+    }
+    s
+}
+
+/// The design of seed-2053 c002: two repeats of a 56 km/h ABS stop on dry cement, a cruise and
+/// a coast-down, all with their own roads; noise and perturbed parameters as there.
+fn ripple_design_toml(effects: &str) -> String {
+    campaign_toml(
+        1530520117,
+        [0.937, 0.932, 0.927, 0.958],
+        [0.0085, 0.0226, 0.0242, 0.0181, 16.3, 1.35e-4, 0.1],
+        effects,
+        &[
+            (
+                "r0_b56_B_cement",
+                "abs_braking",
+                56.0,
+                "dry_cement",
+                "B",
+                340982829,
+                0,
+            ),
+            (
+                "r1_b56_B_cement",
+                "abs_braking",
+                56.0,
+                "dry_cement",
+                "B",
+                340982829,
+                1,
+            ),
+            (
+                "r2_c53_C",
+                "constant_speed",
+                52.6,
+                "dry_cement",
+                "C",
+                317198886,
+                0,
+            ),
+            (
+                "r3_d45_C",
+                "coast_down",
+                44.7,
+                "wet_asphalt",
+                "C",
+                630454479,
+                0,
+            ),
+        ],
+        None,
     )
 }
 
@@ -1511,91 +1552,68 @@ fn a_ripple_locked_to_the_wheel_angle_is_a_gap_of_the_order_map() {
 /// cell is significant and the case is `none`.
 #[test]
 fn a_gap_of_one_run_alone_is_not_an_order_gap() {
-    let mut runs = String::new();
-    for (id, man, v0, surf, class, seed, noise) in [
-        (
-            "r0_b45_C_cement",
-            "abs_braking",
-            44.6,
-            "dry_cement",
-            "C",
-            1916823579u64,
-            0,
-        ),
-        (
-            "r1_b45_C_cement",
-            "abs_braking",
-            44.6,
-            "dry_cement",
-            "C",
-            1916823579,
-            1,
-        ),
-        (
-            "r2_c48_B",
-            "constant_speed",
-            47.9,
-            "wet_asphalt",
-            "B",
-            1238838320,
-            0,
-        ),
-        (
-            "r3_b46_B_dry",
-            "abs_braking",
-            45.5,
-            "dry_asphalt",
-            "B",
-            664387280,
-            0,
-        ),
-        (
-            "r4_b43_C_dry",
-            "abs_braking",
-            42.8,
-            "dry_asphalt",
-            "C",
-            1476356836,
-            0,
-        ),
-        (
-            "r5_b50_C_cement",
-            "abs_braking",
-            50.4,
-            "dry_cement",
-            "C",
-            2142958091,
-            0,
-        ),
-    ] {
-        runs.push_str(&format!(
-            "[[run]]\nid = \"{id}\"\nmanoeuvre = \"{man}\"\nv0_kmh = {v0}\nsurface = \"{surf}\"\n\
-             road_class = \"{class}\"\nroad_seed = {seed}\nduration_s = 1.0\nnoise_seed = {noise}\n\
-             road_output = \"road_z\"\n"
-        ));
-    }
-    let toml = format!(
-        r#"
-name = "null of the seed-2054 c009 design"
-seed = 1224906667
-sample_rate_hz = 1000.0
-truth_dt = 1e-5
-t_cruise = 0.3
-[perturb]
-c_sus = 0.948
-k_sus = 0.963
-m_s = 1.069
-mu_scale = 1.0135
-[sensors]
-v_vehicle = {{ noise_rms = 0.00567 }}
-omega_wheel = {{ noise_rms = 0.0164 }}
-az_body = {{ noise_rms = 0.0233, bandwidth_hz = 200.0 }}
-ax_body = {{ noise_rms = 0.0211, bandwidth_hz = 200.0 }}
-Fz_tire = {{ noise_rms = 8.2 }}
-z_susp = {{ noise_rms = 7.33e-5 }}
-az_axle = {{ noise_rms = 0.0703, bandwidth_hz = 400.0 }}
-[effects]
-{runs}"#
+    let toml = campaign_toml(
+        1224906667,
+        [0.948, 0.963, 1.069, 1.0135],
+        [0.00567, 0.0164, 0.0233, 0.0211, 8.2, 7.33e-5, 0.0703],
+        "",
+        &[
+            (
+                "r0_b45_C_cement",
+                "abs_braking",
+                44.6,
+                "dry_cement",
+                "C",
+                1916823579,
+                0,
+            ),
+            (
+                "r1_b45_C_cement",
+                "abs_braking",
+                44.6,
+                "dry_cement",
+                "C",
+                1916823579,
+                1,
+            ),
+            (
+                "r2_c48_B",
+                "constant_speed",
+                47.9,
+                "wet_asphalt",
+                "B",
+                1238838320,
+                0,
+            ),
+            (
+                "r3_b46_B_dry",
+                "abs_braking",
+                45.5,
+                "dry_asphalt",
+                "B",
+                664387280,
+                0,
+            ),
+            (
+                "r4_b43_C_dry",
+                "abs_braking",
+                42.8,
+                "dry_asphalt",
+                "C",
+                1476356836,
+                0,
+            ),
+            (
+                "r5_b50_C_cement",
+                "abs_braking",
+                50.4,
+                "dry_cement",
+                "C",
+                2142958091,
+                0,
+            ),
+        ],
+        Some("road_z"),
     );
     let opts = DiagnoseOptions {
         test_effects: false,
