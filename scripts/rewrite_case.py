@@ -19,6 +19,11 @@ REWRITE is one of
   nosensors   the whole [sensors] table but `sample_rate_hz` removed
   shuffle     the run files' columns in a random (seeded) order
   bom         a UTF-8 byte-order mark before every CSV file (runs and roads)
+  bias        constant accelerometer offsets: az_body +0.05, ax_body +0.08 (a 0.5 degree
+              mounting tilt), az_axle +0.1 m/s^2
+  irregular   non-uniform sampling: from a case sampled at 2 kHz (make-case with
+              sample_rate_hz = 2000), keep samples at seeded steps of 1, 2 or 3 (probabilities
+              1/4, 1/2, 1/4: periods 0.5-1.5 ms, 1 kHz on average), `sample_rate_hz = 1000`
 
 Only the Python standard library is used. DST_CASE is replaced if it exists.
 """
@@ -30,7 +35,8 @@ import shutil
 import sys
 
 REWRITES = ("nonoise", "required", "dec500", "classonly", "shortroad", "roadx0", "coarse",
-            "nosensors", "shuffle", "bom")
+            "nosensors", "shuffle", "bom", "bias", "irregular")
+BIAS = {"az_body": 0.05, "ax_body": 0.08, "az_axle": 0.1}
 
 
 def run_files(dst):
@@ -91,6 +97,8 @@ def main():
         toml = re.sub(r"\n[A-Za-z_]+ = \{ noise_rms = [0-9.eE+-]+ \}", "", toml)
     elif kind == "required":
         drop = ["Fz_tire", "z_susp", "az_axle"]
+    elif kind == "irregular":
+        toml = re.sub(r"sample_rate_hz = [0-9.]+", "sample_rate_hz = 1000", toml)
     elif kind == "dec500":
         step = 2
         toml = re.sub(r"sample_rate_hz = [0-9.]+", "sample_rate_hz = 500", toml)
@@ -126,6 +134,20 @@ def main():
         if kind == "shuffle":
             rng.shuffle(keep)
         body = rows[1::step]
+        h = rows[0]
+        if kind == "bias":
+            for c, b in BIAS.items():
+                if c in h:
+                    j = h.index(c)
+                    for r in body:
+                        if r[j] != "":
+                            r[j] = repr(float(r[j]) + b)
+        elif kind == "irregular":
+            keep_rows, k = [], 0
+            while k < len(body):
+                keep_rows.append(body[k])
+                k += rng.choice((1, 2, 2, 3))
+            body = keep_rows
         text = "".join(",".join(r[i] for i in keep) + "\n" for r in [rows[0]] + body)
         with open(p, "w", encoding="utf-8-sig" if kind == "bom" else "utf-8") as o:
             o.write(text)

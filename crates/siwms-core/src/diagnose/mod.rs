@@ -611,6 +611,11 @@ pub struct RunSummary {
     pub compared_in_time: bool,
     /// Gaps (t before, t after).
     pub gaps: Vec<(f64, f64)>,
+    /// Sensor offsets taken out of the comparison ([`OFFSET_FREE`]): the measured mean minus
+    /// the replayed mean of each such channel present (m for z_susp, m/s² for the
+    /// accelerometers). Against a vertical accelerometer's noise, an offset well beyond
+    /// σ/√n is its bias.
+    pub offset: BTreeMap<String, f64>,
 }
 
 /// Which model a basin move replaced.
@@ -742,6 +747,17 @@ pub(crate) fn median_dt(t: &[f64]) -> f64 {
 
 const VERTICAL: [&str; 4] = ["az_body", "Fz_tire", "z_susp", "az_axle"];
 
+/// Channels whose zero is a sensor offset, compared as changes about their run mean: the
+/// suspension deflection (data format: "compare changes, not absolute values") and the two
+/// vertical accelerometers, whose bias no dynamics can explain. Over a run the body and the
+/// axle keep their ride height, so their mean vertical acceleration is the change of their
+/// vertical speed over the run's length — one number per run, which the measured and the
+/// replayed series share to within the noise; a bias of 0.05 m/s² on az_body, compared
+/// absolutely, made two null cases of seed 2055 `unexplained` (its 0–0.7 Hz band, every
+/// phase). ax_body is compared absolutely: its mean is the deceleration, which v_vehicle
+/// checks.
+pub(crate) const OFFSET_FREE: [&str; 3] = ["z_susp", "az_body", "az_axle"];
+
 /// Whether `run` is compared with the replay in time. A road known only by
 /// its ISO class (no profile, no `road_z`, no seed) is replayed flat, and the road drives
 /// every channel: the vertical ones directly, ω and ax_body through the tyre load and, when
@@ -866,7 +882,8 @@ const BODY_IC_UNIT: [f64; 8] = [1e-3, 1e-2, 1e-4, 1e-2, 1e-5, 1e-3, 1e-6, 1e-3];
 /// ([`RunData::body_ic`]). Each pass replays the run at the current estimate and at the
 /// eight unit offsets (the model of `case` with the calibration `factors`, no effect), and
 /// fits the eight coefficients by least squares on the vertical
-/// channels (az_body, z_susp with its mean removed, Fz_tire, az_axle, each over its noise
+/// channels (az_body, z_susp and az_axle with their means removed ([`OFFSET_FREE`]), Fz_tire,
+/// each over its noise
 /// floor) from t = 0 to [`SETTLE_FIT_AFTER_ONSET_S`] after the brake onset (at least
 /// [`SETTLE_FIT_MIN_S`]). Two passes.
 pub fn settle_initial_states(
@@ -934,7 +951,13 @@ fn settle_run(
         let mut g = nalgebra::SVector::<f64, K>::zeros();
         for &(k, name, sigma) in chans {
             let Some(m) = run.col(name) else { continue };
-            let c = |v: &[f64]| if name == "z_susp" { mean(v) } else { 0.0 };
+            let c = |v: &[f64]| {
+                if OFFSET_FREE.contains(&name) {
+                    mean(v)
+                } else {
+                    0.0
+                }
+            };
             let (cm, c0) = (c(m), c(&base.ch[k]));
             let cb: [f64; K] = core::array::from_fn(|j| c(&basis[j].ch[k]));
             for i in 0..m.len().min(base.ch[k].len()).min(n_fit) {
@@ -1097,6 +1120,7 @@ pub(crate) fn analyse_run_with(
     let mut meas = Vec::new();
     let mut simf = Vec::new();
     let mut resid = Vec::new();
+    let mut offset = BTreeMap::new();
     for (k, ch) in OUTPUTS.iter().enumerate() {
         let m = run.col(ch).map(|x| x.to_vec());
         let mut s = sensor_effects(
@@ -1110,9 +1134,10 @@ pub(crate) fn analyse_run_with(
             if !compared {
                 return None;
             }
-            if *ch == "z_susp" {
+            if OFFSET_FREE.contains(ch) {
                 // The zero is a sensor offset: compare changes.
                 let (mm, ms) = (mean(m), mean(&s));
+                offset.insert((*ch).to_string(), mm - ms);
                 for v in s.iter_mut() {
                     *v += mm - ms;
                 }
@@ -1254,6 +1279,7 @@ pub(crate) fn analyse_run_with(
             indexes: idx,
             compared_in_time: compared,
             gaps: run.gaps.clone(),
+            offset,
         },
         series: RunSeries {
             id: run.id.clone(),
@@ -2249,6 +2275,28 @@ pub fn markdown(r: &Report) -> String {
             r.calibration.training_runs.join(", "),
             r.calibration.inflation
         );
+    }
+    if r.runs.iter().any(|x| !x.offset.is_empty()) {
+        let _ = writeln!(
+            s,
+            "## Sensor offsets (measured mean − replayed mean, taken out of the comparison)\n\n| run | z_susp, mm | az_body, m/s² | az_axle, m/s² |\n|---|---|---|---|"
+        );
+        for x in r.runs.iter().filter(|x| !x.offset.is_empty()) {
+            let cell = |ch: &str, scale: f64| {
+                x.offset
+                    .get(ch)
+                    .map_or("–".to_string(), |v| format!("{:+.4}", v * scale))
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} |",
+                x.id,
+                cell("z_susp", 1e3),
+                cell("az_body", 1.0),
+                cell("az_axle", 1.0)
+            );
+        }
+        s.push('\n');
     }
     let _ = writeln!(
         s,

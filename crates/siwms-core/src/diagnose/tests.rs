@@ -59,19 +59,54 @@ pub(crate) fn case_from_roads(gen: &str, edit: impl Fn(&str) -> String) -> Case 
 
 /// The case `gen` generates, its road files passed through `edit`, and the reality's truth.
 fn generated_case(gen: &str, edit: impl Fn(&str) -> String) -> (Case, Vec<(String, f64)>) {
+    generated_case_files(gen, |name, text| {
+        if name.starts_with("road_") {
+            edit(text)
+        } else {
+            text.to_string()
+        }
+    })
+}
+
+/// The case `gen` generates, every data file passed through `edit(name, text)` first, and the
+/// reality's truth.
+fn generated_case_files(
+    gen: &str,
+    edit: impl Fn(&str, &str) -> String,
+) -> (Case, Vec<(String, f64)>) {
     let g = GenConfig::from_toml_str(gen).unwrap();
     let out = generate(&g).unwrap();
     let mut load = |name: &str| {
-        out.files.iter().find(|(n, _)| n == name).map(|(n, t)| {
-            if n.starts_with("road_") {
-                edit(t)
-            } else {
-                t.clone()
-            }
-        })
+        out.files
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(n, t)| edit(n, t))
     };
     let case = read_case(&out.files[0].1, &mut load).unwrap();
     (case, out.truth)
+}
+
+/// A run CSV's text with `add` added to every value of column `col`.
+fn add_to_column(text: &str, col: &str, add: f64) -> String {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    let Some(j) = header.split(',').position(|c| c == col) else {
+        return text.to_string();
+    };
+    let mut out = format!("{header}\n");
+    for l in lines {
+        let f: Vec<String> = l
+            .split(',')
+            .enumerate()
+            .map(|(i, v)| match (i == j, v.parse::<f64>()) {
+                (true, Ok(x)) => format!("{}", x + add),
+                _ => v.to_string(),
+            })
+            .collect();
+        out.push_str(&f.join(","));
+        out.push('\n');
+    }
+    out
 }
 
 /// The points of a road file's CSV text that `keep(x)`, and every `step`-th of them.
@@ -198,6 +233,55 @@ fn a_road_measured_in_time_replays_as_well_as_its_road_file() {
             p.key,
             p.estimate
         );
+    }
+}
+
+/// A vertical accelerometer's bias is a sensor offset, not a gap ([`OFFSET_FREE`]): the body
+/// and the axle keep their ride height over a run, so no dynamics moves the mean of az_body
+/// or az_axle. With biases of 0.1 m/s² (az_body, 5× its noise) and 0.3 m/s² (az_axle) on
+/// every run of a null case the diagnosis is still `none`, and the two channels' NRMSE are
+/// those of the unbiased case to within 2 %. (Compared absolutely, a 0.05 m/s² az_body bias
+/// made two null cases of seed 2055 `unexplained` in az_body's lowest band, every phase.)
+#[test]
+fn vertical_accelerometer_biases_are_sensor_offsets_not_gaps() {
+    let file = small_case_toml("");
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..Default::default()
+    };
+    let (clean, _) = case_from(&file);
+    let (biased, _) = generated_case_files(&file, |name, text| {
+        if name.starts_with("road_") || !name.ends_with(".csv") {
+            text.to_string()
+        } else {
+            add_to_column(&add_to_column(text, "az_body", 0.1), "az_axle", 0.3)
+        }
+    });
+    let az = |c: &Case| c.runs[0].col("az_body").unwrap()[0];
+    assert!((az(&biased) - az(&clean) - 0.1).abs() < 1e-9);
+    let dc = diagnose(&clean, &opts).unwrap();
+    let db = diagnose(&biased, &opts).unwrap();
+    print_report(&db.report);
+    assert_eq!(dc.report.status, "none", "{:?}", dc.report.localisation);
+    assert_eq!(db.report.status, "none", "{:?}", db.report.localisation);
+    for ch in ["az_body", "az_axle"] {
+        let (c, b) = (
+            dc.report.gap_before.per_channel[ch].nrmse,
+            db.report.gap_before.per_channel[ch].nrmse,
+        );
+        assert!(
+            (b / c - 1.0).abs() < 0.02,
+            "{ch}: NRMSE {b} biased, {c} clean"
+        );
+    }
+    // The biases are reported, each run's to within 10 % of its size.
+    for (run, clean) in db.report.runs.iter().zip(&dc.report.runs) {
+        for (ch, bias) in [("az_body", 0.1), ("az_axle", 0.3)] {
+            let (b, c) = (run.offset[ch], clean.offset[ch]);
+            eprintln!("{} {ch}: offset {b:.5} biased, {c:.5} clean", run.id);
+            assert!((b - bias).abs() < 0.1 * bias, "{}: {ch} offset {b}", run.id);
+            assert!(c.abs() < 0.1 * bias, "{}: {ch} offset {c} clean", run.id);
+        }
     }
 }
 
