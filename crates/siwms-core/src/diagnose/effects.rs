@@ -383,6 +383,23 @@ impl EffectId {
         }
     }
 
+    /// Further screening points of other shapes, as full parameter vectors (global
+    /// parameters of effects without per-run ones), scored by their actual replay only: their
+    /// effect does not vanish with the main strength, so the linear prediction along the
+    /// strength of [`EffectId::screen_grid`] does not apply to them. The damper: a digressive
+    /// valve (slope ½ beyond the 0.3 m/s knee) at ratios 0.8 and 1.25. A truth of ratio 1.2 with
+    /// a digressive knee at 0.25 m/s (seed-2056 c007, 45× the noise in the wheel hop) screened at
+    /// 0.006 knee-less, below three other effects, and was never fitted.
+    pub fn screen_shape_points(self) -> &'static [&'static [f64]] {
+        match self {
+            DamperAsymmetry => &[
+                &[0.8, DAMPER_KNEE_START_MPS, 0.5],
+                &[1.25, DAMPER_KNEE_START_MPS, 0.5],
+            ],
+            _ => &[],
+        }
+    }
+
     /// Further starts of a shape parameter in the joint fit, as (index in
     /// [`EffectId::params`], value): a parameter whose cost valley Gauss–Newton does not cross
     /// from the screened start. The strut friction's pre-sliding length from a sharp (30 µm)

@@ -1086,6 +1086,31 @@ pub(crate) fn test_effects(
                         }
                     }
                 }
+                for values in id.screen_shape_points() {
+                    let ev = EffectValue {
+                        id,
+                        values: values.to_vec(),
+                        per_run: vec![],
+                    };
+                    let mut m = model.clone();
+                    m.effects.push(ev.clone());
+                    let Ok(r_g) = fitter.resid(&m) else { continue };
+                    let score = (e0 - sse(&r_g)) / e0.max(1e-300);
+                    let (dd, dr) = diff_dot(&r_g, &r0, &own);
+                    let actual_own = -(2.0 * dr + dd) / e0_own.max(1e-300);
+                    if none_or(best_own.as_ref(), |b| actual_own > b.0) {
+                        best_own = Some((actual_own, ev.clone()));
+                    }
+                    if none_or(best.as_ref(), |b| score > b.score) {
+                        best = Some(Screen {
+                            id,
+                            start: ev,
+                            score,
+                            score_own: 0.0,
+                            alt: vec![],
+                        });
+                    }
+                }
                 if let Some(mut b) = best {
                     if let Some((sc, ev)) = best_own {
                         b.score_own = sc;

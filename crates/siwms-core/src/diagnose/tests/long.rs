@@ -210,3 +210,63 @@ fn a_uemf_on_the_one_motor_on_run_is_named_with_its_stiffness() {
     let d0 = diagnose(&case0, &DiagnoseOptions::default()).unwrap();
     assert!(d0.report.effects.is_empty(), "{:?}", d0.report.effects);
 }
+
+/// A mildly asymmetric damper whose valve is digressive (the truth's ratio 1.2, force slope
+/// halved beyond 0.25 m/s), on rough roads where the strut passes the knee: the knee-less
+/// screening alone scored it 0.006 on seed-2056 c007 (45× the noise in the wheel hop), below
+/// three other effects, and the case was `unexplained`; screened in the digressive shape too
+/// ([`crate::diagnose::effects::EffectId::screen_shape_points`]) it is named with its ratio
+/// and a digressive slope. c007's design and seeds (two repeats of a 54 km/h class-C stop, a
+/// class-B cruise, roads measured in time), without its motor-on wet stop: without the shape
+/// points this case screens the damper at 0.011 and names another effect; with them, 0.50.
+#[test]
+#[ignore = "long end-to-end diagnosis: bash scripts/test-long.sh"]
+fn a_mildly_asymmetric_digressive_damper_is_named_in_its_own_shape() {
+    let toml = campaign_toml(
+        137860781,
+        [1.0358, 0.9548, 0.9264, 0.9913],
+        [0.00661, 0.0370, 0.0286, 0.0168, 10.36, 6.53e-5, 0.0584],
+        "damper_asymmetry = { ratio = 1.1969567080481787 }",
+        &[
+            (
+                "r0_b54_C_dry",
+                "abs_braking",
+                54.0,
+                "dry_asphalt",
+                "C",
+                1647490342,
+                0,
+            ),
+            (
+                "r1_b54_C_dry",
+                "abs_braking",
+                54.0,
+                "dry_asphalt",
+                "C",
+                1647490342,
+                1,
+            ),
+            (
+                "r2_c48_B",
+                "constant_speed",
+                48.4,
+                "dry_asphalt",
+                "B",
+                765578097,
+                0,
+            ),
+        ],
+        Some("road_z"),
+    );
+    let (case, _) = case_from(&toml);
+    let d = diagnose(&case, &DiagnoseOptions::default()).unwrap();
+    print_report(&d.report);
+    eprintln!("screening {:?}", d.report.screening);
+    assert_eq!(d.report.status, "effect", "{:?}", d.report.localisation);
+    let e = &d.report.effects[0];
+    assert_eq!(e.id, "damper_asymmetry", "{:?}", d.report.effects);
+    let (ratio, slope) = (e.params["ratio"], e.params["slope_beyond_knee"]);
+    assert!((1.05..1.4).contains(&ratio), "ratio {ratio}");
+    assert!(slope < 0.8, "slope beyond the knee {slope}");
+    assert!(e.heldout_shrink >= 0.5, "{:?}", e.evidence);
+}
