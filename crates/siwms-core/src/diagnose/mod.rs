@@ -726,6 +726,12 @@ pub struct RunSeries {
     /// ([`replay::wheel_runaway`]; empty when it does not, or when the floor is not computed):
     /// the order map leaves them out of residual, floor and measured signal.
     pub floor_mask: Vec<bool>,
+    /// The residual of the replay whose window grid is shifted by half a window
+    /// ([`replay::GAP_GRID_SHIFT`]), by channel as `resid` (empty when the floor is not
+    /// computed). The gap map takes, run by run and cell by cell, the smaller residual energy
+    /// of the two grids: a reset that the replayed wheel runs away from near the friction
+    /// peak is an artefact of the grid, not a gap of the plant.
+    pub resid_alt: Vec<Option<Vec<f64>>>,
 }
 
 /// Everything the diagnosis produces.
@@ -1057,6 +1063,23 @@ pub(crate) fn analyse_run_with(
     floors: Option<&BTreeMap<String, NoiseFloor>>,
 ) -> Result<Analysed> {
     let sim = replay::replay_with(&case.config, run, run_index, factors, effects, &opts.replay)?;
+    // The gap map's second replay, its window grid shifted by half a window
+    // ([`RunSeries::resid_alt`]); only where the floor is computed.
+    let sim_alt = match floors {
+        Some(_) => {
+            let mut o = opts.replay;
+            o.grid_shift = replay::GAP_GRID_SHIFT;
+            Some(replay::replay_with(
+                &case.config,
+                run,
+                run_index,
+                factors,
+                effects,
+                &o,
+            )?)
+        }
+        None => None,
+    };
     let dt_m = median_dt(run.t());
     let (floor, floor_mask): (Vec<Vec<f64>>, Vec<bool>) = match floors {
         None => (vec![], vec![]),
@@ -1120,47 +1143,69 @@ pub(crate) fn analyse_run_with(
     let mut meas = Vec::new();
     let mut simf = Vec::new();
     let mut resid = Vec::new();
+    let mut resid_alt = Vec::new();
     let mut offset = BTreeMap::new();
-    for (k, ch) in OUTPUTS.iter().enumerate() {
-        let m = run.col(ch).map(|x| x.to_vec());
-        let mut s = sensor_effects(
+    // Measured minus simulated (after the sensor stage) as compared: the offset-free channels
+    // about their means (the offset, measured mean − replayed mean, is returned), the vertical
+    // ones in the band the road resolves and not over an unknown history.
+    let compare = |ch: &str, m: &[f64], s: &mut [f64]| -> (Vec<f64>, Option<f64>) {
+        let mut off = None;
+        if OFFSET_FREE.contains(&ch) {
+            // The zero is a sensor offset: compare changes.
+            let (mm, ms) = (mean(m), mean(s));
+            off = Some(mm - ms);
+            for v in s.iter_mut() {
+                *v += mm - ms;
+            }
+        }
+        let mut r: Vec<f64> = m.iter().zip(s.iter()).map(|(a, b)| a - b).collect();
+        if let (true, Some(f)) = (VERTICAL.contains(&ch), road_band) {
+            // Compared only in the band the road file resolves (`N_ROAD_COARSE`).
+            r = bandpass(&r, dt, 0.0, f);
+        }
+        if VERTICAL.contains(&ch) && unsettled {
+            // Not compared: the tyre-belt and bearing transients of the unknown history.
+            let t_end = t[0] + UNSETTLED_SKIP_S;
+            for (ri, ti) in r.iter_mut().zip(&t) {
+                if *ti < t_end {
+                    *ri = 0.0;
+                }
+            }
+        }
+        (r, off)
+    };
+    let sensed = |ch: &str, x: &[f64]| {
+        sensor_effects(
             effects,
             run_index,
             ch,
             &t,
-            sensors::apply_filter(&case.sensor(ch), dt, &sim.ch[k]),
-        );
-        let r = m.as_ref().and_then(|m| {
-            if !compared {
-                return None;
-            }
-            if OFFSET_FREE.contains(ch) {
-                // The zero is a sensor offset: compare changes.
-                let (mm, ms) = (mean(m), mean(&s));
-                offset.insert((*ch).to_string(), mm - ms);
-                for v in s.iter_mut() {
-                    *v += mm - ms;
+            sensors::apply_filter(&case.sensor(ch), dt, x),
+        )
+    };
+    for (k, ch) in OUTPUTS.iter().enumerate() {
+        let m = run.col(ch).map(|x| x.to_vec());
+        let mut s = sensed(ch, &sim.ch[k]);
+        let (r, r_alt) = match (&m, compared) {
+            (Some(m), true) => {
+                let (r, off) = compare(ch, m, &mut s);
+                if let Some(o) = off {
+                    offset.insert((*ch).to_string(), o);
                 }
+                let r_alt = sim_alt.as_ref().map(|sa| {
+                    let mut sb = sensed(ch, &sa.ch[k]);
+                    compare(ch, m, &mut sb).0
+                });
+                (Some(r), r_alt)
             }
-            let mut r: Vec<f64> = m.iter().zip(&s).map(|(a, b)| a - b).collect();
-            if let (true, Some(f)) = (VERTICAL.contains(ch), road_band) {
-                // Compared only in the band the road file resolves (`N_ROAD_COARSE`).
-                r = bandpass(&r, dt, 0.0, f);
-            }
-            if VERTICAL.contains(ch) && unsettled {
-                // Not compared: the tyre-belt and bearing transients of the unknown history.
-                let t_end = t[0] + UNSETTLED_SKIP_S;
-                for (ri, ti) in r.iter_mut().zip(&t) {
-                    if *ti < t_end {
-                        *ri = 0.0;
-                    }
-                }
-            }
-            Some(r)
-        });
+            _ => (None, None),
+        };
         meas.push(m);
         simf.push(s);
         resid.push(r);
+        if sim_alt.is_some() {
+            resid_alt.push(r_alt);
+        }
     }
     let phase = detect_phases(
         &t,
@@ -1292,6 +1337,7 @@ pub(crate) fn analyse_run_with(
             window_starts: sim.window_starts,
             floor,
             floor_mask,
+            resid_alt,
         },
     })
 }
@@ -1599,14 +1645,29 @@ pub(crate) fn gap_of(
                     opts.replay.brake_on_nm,
                 );
                 let onset = a.series.t.iter().position(|x| *x >= t_on);
-                let (starts, ranges) =
-                    replay::windows(&a.series.t, &a.summary.gaps, opts.replay.window_s, onset);
+                let (starts, ranges) = replay::windows(
+                    &a.series.t,
+                    &a.summary.gaps,
+                    opts.replay.window_s,
+                    0.0,
+                    onset,
+                );
                 replay::reset_residual(&a.series.t, &unit, &starts, &ranges)
             } else {
                 unit
             };
             let m_c: Vec<f64> = m.iter().map(|v| v - mu).collect();
+            // The residual of the half-shifted window grid, when computed: each cell of the
+            // run takes the smaller energy of the two grids ([`RunSeries::resid_alt`]).
+            let r_alt = a.series.resid_alt.get(c).and_then(|x| x.as_ref());
+            let mut e_alt = vec![0.0; nb * np];
             for (b, band) in bands.iter().enumerate() {
+                if let Some(ra) = r_alt {
+                    let rab = bandpass(ra, a.series.dt, band.hz[0], band.hz[1]);
+                    for (i, v) in rab.iter().enumerate() {
+                        e_alt[b * np + a.series.phase[i]] += v * v;
+                    }
+                }
                 let rb = bandpass(r, a.series.dt, band.hz[0], band.hz[1]);
                 let mb = bandpass(&m_c, a.series.dt, band.hz[0], band.hz[1]);
                 let nb_ = bandpass(&unit, a.series.dt, band.hz[0], band.hz[1]);
@@ -1618,7 +1679,6 @@ pub(crate) fn gap_of(
                 for (i, v) in rb.iter().enumerate() {
                     let p = a.series.phase[i];
                     let k = (c * nb + b) * np + p;
-                    e_res[k] += v * v;
                     e_meas[k] += mb[i] * mb[i];
                     e_noise[k] += nb_[i] * nb_[i];
                     let kr = ir * nc * nb * np + k;
@@ -1630,6 +1690,14 @@ pub(crate) fn gap_of(
                     }
                     n_s[k] += 1;
                 }
+            }
+            for bp in 0..nb * np {
+                let k = c * nb * np + bp;
+                let kr = ir * nc * nb * np + k;
+                if r_alt.is_some() {
+                    e_res_run[kr] = e_res_run[kr].min(e_alt[bp]);
+                }
+                e_res[k] += e_res_run[kr];
             }
             let (q, pv) = signal::ljung_box(r, 20);
             lb.push((q, pv));

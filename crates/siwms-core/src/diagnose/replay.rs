@@ -124,6 +124,11 @@ pub struct ReplayOptions {
     pub reset_jitter: Option<(f64, f64, u64)>,
     /// Restart the contact slip λ_d at the kinematic slip of the reset state at every window.
     pub reset_slip: bool,
+    /// Shift of the window grid, as a fraction of `window_s` in [0, 1): after each restart
+    /// (t = 0, the brake onset, the end of a gap) the first reset comes after
+    /// (1 − shift)·`window_s`, the later ones every `window_s`. The gap map compares the
+    /// default grid with the grid shifted by ½ ([`GAP_GRID_SHIFT`]).
+    pub grid_shift: f64,
 }
 
 impl ReplayOptions {
@@ -216,6 +221,7 @@ impl Default for ReplayOptions {
             brake_on_nm: 5.0,
             reset_jitter: None,
             reset_slip: true,
+            grid_shift: 0.0,
         }
     }
 }
@@ -487,21 +493,29 @@ pub fn local_fit(t: &[f64], x: &[f64], t0: f64) -> f64 {
     }
 }
 
+/// The window grid shift of the gap map's second replay ([`ReplayOptions::grid_shift`]): a
+/// gap is a property of the plant, not of where the replay resets.
+pub const GAP_GRID_SHIFT: f64 = 0.5;
+
 /// Window start indices of a run: a regular grid restarted at the brake onset (index
-/// `onset`, if any) and at the end of every gap.
+/// `onset`, if any) and at the end of every gap; after each restart the first start comes
+/// after (1 − `shift`)·`window_s`.
 pub fn window_starts(
     t: &[f64],
     gaps: &[(f64, f64)],
     window_s: f64,
+    shift: f64,
     onset: Option<usize>,
 ) -> Vec<usize> {
+    let first = window_s * (1.0 - shift.clamp(0.0, 0.99));
     let mut starts = vec![0usize];
-    let mut next_t = t[0] + window_s;
+    let mut next_t = t[0] + first;
     for i in 1..t.len() {
         let gap = gaps.iter().any(|(_, b)| *b == t[i]);
-        if t[i] >= next_t - 1e-12 || gap || onset == Some(i) {
+        let restart = gap || onset == Some(i);
+        if t[i] >= next_t - 1e-12 || restart {
             starts.push(i);
-            next_t = t[i] + window_s;
+            next_t = t[i] + if restart { first } else { window_s };
         }
     }
     starts
@@ -540,9 +554,10 @@ pub fn windows(
     t: &[f64],
     gaps: &[(f64, f64)],
     window_s: f64,
+    shift: f64,
     onset: Option<usize>,
 ) -> (Vec<usize>, Vec<(usize, usize)>) {
-    let starts = window_starts(t, gaps, window_s, onset);
+    let starts = window_starts(t, gaps, window_s, shift, onset);
     let seg = segment_starts(t, gaps, &starts, onset);
     let ranges = (0..starts.len())
         .map(|w| reset_range(&starts, w, &seg))
@@ -717,7 +732,7 @@ pub fn replay_with(
     }
     // Window boundaries: a regular grid plus the ends of the gaps.
     let onset_idx = t.iter().position(|x| *x >= inputs.t_onset);
-    let (starts, ranges) = windows(t, &run.gaps, opts.window_s, onset_idx);
+    let (starts, ranges) = windows(t, &run.gaps, opts.window_s, opts.grid_shift, onset_idx);
     let mut out = SimOutputs {
         t: t.to_vec(),
         ch: Default::default(),

@@ -1770,3 +1770,121 @@ fn the_floor_mask_takes_out_a_wheel_that_runs_away_from_the_nominal_replay() {
     let wide = depart(&|i| if (100..450).contains(&i) { 0.2 } else { 0.0 });
     assert_eq!(replay::wheel_runaway(&t, &v, &wide, &base, r_t), None);
 }
+
+/// The design of seed-2058 c002, a null case of the blind benchmark: two repeats of a 43 km/h
+/// stop on a wet class-C road, a class-C cruise and a wet class-B stop; noise and perturbed
+/// parameters as there.
+fn reset_runaway_design_toml() -> String {
+    campaign_toml(
+        1718595003,
+        [
+            1.0548453677266858,
+            1.001218038957178,
+            1.0048544759324745,
+            1.0213426250693123,
+        ],
+        [
+            0.0069483497161815155,
+            0.03663226095696823,
+            0.016228043732144204,
+            0.020987458653206458,
+            9.524052596377437,
+            7.928396569820662e-5,
+            0.13577276680386938,
+        ],
+        "",
+        &[
+            (
+                "r0_b43_C_wet",
+                "abs_braking",
+                43.2,
+                "wet_asphalt",
+                "C",
+                471211716,
+                0,
+            ),
+            (
+                "r1_b43_C_wet",
+                "abs_braking",
+                43.2,
+                "wet_asphalt",
+                "C",
+                471211716,
+                1,
+            ),
+            (
+                "r2_c52_C",
+                "constant_speed",
+                51.6,
+                "dry_asphalt",
+                "C",
+                1537071142,
+                0,
+            ),
+            (
+                "r3_b49_B_wet",
+                "abs_braking",
+                48.9,
+                "wet_asphalt",
+                "B",
+                21387182,
+                0,
+            ),
+        ],
+        None,
+    )
+}
+
+/// A reset that the replayed wheel runs away from is an artefact of the window grid, not a gap
+/// of the plant ([`RunSeries::resid_alt`]). On the seed-2058 c002 null the 0.7 s window start
+/// of the two wet class-C stops lies near the friction peak: after it the replayed wheel runs
+/// away from the measured one for about 60 ms and rings the tyre belt, and with one grid the
+/// case was `unexplained` (ax_body's tyre belt in the high-speed ABS phase, 17× the floor).
+/// The grid shifted by half a window resets elsewhere; each cell takes the smaller energy of
+/// the two grids, and the case is `none`.
+#[test]
+fn a_reset_the_replayed_wheel_runs_away_from_is_not_a_gap() {
+    let (case, _) = case_from(&reset_runaway_design_toml());
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..Default::default()
+    };
+    let d = diagnose(&case, &opts).unwrap();
+    print_report(&d.report);
+    assert_eq!(d.report.status, "none", "{:?}", d.report.localisation);
+    // The artefact is there in the default grid's residual and not in the shifted one's.
+    let k = sensors::output_index("ax_body").unwrap();
+    let s = &d.series[0];
+    let burst = |x: &[f64]| -> f64 {
+        x.iter()
+            .zip(&s.t)
+            .filter(|(_, t)| (0.70..0.72).contains(*t))
+            .map(|(v, _)| v * v)
+            .sum()
+    };
+    let (e, e_alt) = (
+        burst(s.resid[k].as_ref().unwrap()),
+        burst(s.resid_alt[k].as_ref().unwrap()),
+    );
+    eprintln!("ax_body energy after the 0.7 s reset: {e:.3} default grid, {e_alt:.3} shifted");
+    assert!(e > 10.0 * e_alt, "{e} against {e_alt}");
+}
+
+/// The window grid: restarted at the brake onset; shifted by ½, the first reset after each
+/// restart comes half a window early.
+#[test]
+fn the_window_grid_restarts_at_the_onset_and_shifts_by_half_a_window() {
+    let t: Vec<f64> = (0..=1000).map(|i| i as f64 * 1e-3).collect();
+    let at = |starts: Vec<usize>| -> Vec<f64> {
+        starts.iter().map(|i| (t[*i] * 1e3).round() / 1e3).collect()
+    };
+    let onset = Some(300);
+    assert_eq!(
+        at(replay::window_starts(&t, &[], 0.2, 0.0, onset)),
+        vec![0.0, 0.2, 0.3, 0.5, 0.7, 0.9]
+    );
+    assert_eq!(
+        at(replay::window_starts(&t, &[], 0.2, 0.5, onset)),
+        vec![0.0, 0.1, 0.3, 0.4, 0.6, 0.8, 1.0]
+    );
+}
