@@ -569,6 +569,20 @@ fn applicable(case: &Case, id: EffectId) -> bool {
     }
 }
 
+/// `best` takes the screening start `start` of `id` at `score` when it scores higher than
+/// what `best` holds.
+fn keep_best(best: &mut Option<Screen>, id: EffectId, start: &EffectValue, score: f64) {
+    if none_or(best.as_ref(), |b| score > b.score) {
+        *best = Some(Screen {
+            id,
+            start: start.clone(),
+            score,
+            score_own: 0.0,
+            alt: vec![],
+        });
+    }
+}
+
 /// One effect with its screening parameters (main value, others at defaults).
 fn screen_value(id: EffectId, main: f64, n_runs: usize, phase: &[f64]) -> EffectValue {
     let mut values = vec![main];
@@ -1041,15 +1055,7 @@ pub(crate) fn test_effects(
                     if none_or(best_grid.as_ref(), |b| score > b.0) {
                         best_grid = Some((score, ev.clone()));
                     }
-                    if none_or(best.as_ref(), |b| score > b.score) {
-                        best = Some(Screen {
-                            id,
-                            start: ev.clone(),
-                            score,
-                            score_own: 0.0,
-                            alt: vec![],
-                        });
-                    }
+                    keep_best(&mut best, id, &ev, score);
                     // The same on the effect's own channels (actual replay, then the linear
                     // prediction along d = r(g) − r0).
                     {
@@ -1072,16 +1078,10 @@ pub(crate) fn test_effects(
                     {
                         let (dd, dr) = diff_dot(&r_g, &r0, &ALL_CHANNELS);
                         if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0) {
-                            if pred > 0.0 && none_or(best.as_ref(), |b| pred > b.score) {
+                            if pred > 0.0 {
                                 let mut start = ev.clone();
                                 start.values[0] = main;
-                                best = Some(Screen {
-                                    id,
-                                    start,
-                                    score: pred,
-                                    score_own: 0.0,
-                                    alt: vec![],
-                                });
+                                keep_best(&mut best, id, &start, pred);
                             }
                         }
                     }
@@ -1095,21 +1095,12 @@ pub(crate) fn test_effects(
                     let mut m = model.clone();
                     m.effects.push(ev.clone());
                     let Ok(r_g) = fitter.resid(&m) else { continue };
-                    let score = (e0 - sse(&r_g)) / e0.max(1e-300);
                     let (dd, dr) = diff_dot(&r_g, &r0, &own);
                     let actual_own = -(2.0 * dr + dd) / e0_own.max(1e-300);
                     if none_or(best_own.as_ref(), |b| actual_own > b.0) {
                         best_own = Some((actual_own, ev.clone()));
                     }
-                    if none_or(best.as_ref(), |b| score > b.score) {
-                        best = Some(Screen {
-                            id,
-                            start: ev,
-                            score,
-                            score_own: 0.0,
-                            alt: vec![],
-                        });
-                    }
+                    keep_best(&mut best, id, &ev, (e0 - sse(&r_g)) / e0.max(1e-300));
                 }
                 if let Some(mut b) = best {
                     if let Some((sc, ev)) = best_own {

@@ -1065,21 +1065,22 @@ pub(crate) fn analyse_run_with(
     let sim = replay::replay_with(&case.config, run, run_index, factors, effects, &opts.replay)?;
     // The gap map's second replay, its window grid shifted by half a window
     // ([`RunSeries::resid_alt`]); only where the floor is computed.
-    let sim_alt = match floors {
-        Some(_) => {
-            let mut o = opts.replay;
-            o.grid_shift = replay::GAP_GRID_SHIFT;
-            Some(replay::replay_with(
+    let shifted_grid = ReplayOptions {
+        grid_shift: replay::GAP_GRID_SHIFT,
+        ..opts.replay
+    };
+    let sim_alt = floors
+        .map(|_| {
+            replay::replay_with(
                 &case.config,
                 run,
                 run_index,
                 factors,
                 effects,
-                &o,
-            )?)
-        }
-        None => None,
-    };
+                &shifted_grid,
+            )
+        })
+        .transpose()?;
     let dt_m = median_dt(run.t());
     let (floor, floor_mask): (Vec<Vec<f64>>, Vec<bool>) = match floors {
         None => (vec![], vec![]),
