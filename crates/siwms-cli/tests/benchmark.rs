@@ -120,6 +120,33 @@ fn design_has_the_requested_mix_and_a_varied_campaign() {
 }
 
 #[test]
+fn small_designs_draw_their_single_effects_from_the_whole_library() {
+    // 12 cases hold 6 singles (kind_counts) of 9 library effects: over seeds, every library
+    // effect is a single somewhere, and no design repeats one before all have appeared.
+    let lib = design::library_ids();
+    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+    for seed in 2061..2081 {
+        let singles: Vec<String> = design(12, seed)
+            .iter()
+            .filter(|c| c.kind == CaseKind::Single)
+            .map(|c| c.effect_ids()[0].clone())
+            .collect();
+        assert_eq!(singles.len(), kind_counts(12)[1]);
+        let mut distinct = singles.clone();
+        distinct.sort();
+        distinct.dedup();
+        assert_eq!(distinct.len(), singles.len(), "seed {seed}: {singles:?}");
+        for s in singles {
+            *seen.entry(s).or_default() += 1;
+        }
+    }
+    for id in &lib {
+        // 20 designs × 6 of 9: 13.3 expected each; binomial(20, 2/3) ≥ 6 with p > 0.999.
+        assert!(seen.get(*id).copied().unwrap_or(0) >= 6, "{id}: {seen:?}");
+    }
+}
+
+#[test]
 fn effect_parameters_are_log_uniform_between_weak_and_strong() {
     let spec = design::effect_spec("brake_lag").unwrap();
     let weak = design::draw_effect(spec, 0.0);

@@ -468,7 +468,14 @@ pub fn design(n: usize, seed: u64) -> Vec<CaseDesign> {
         truths.push((CaseKind::Null, Vec::new()));
     }
     let us = stratified(&mut rng, n_single);
-    let mut order: Vec<usize> = (0..n_single).map(|k| k % lib.len()).collect();
+    // Which library effects the singles are: a shuffled cycle over all of them, so a design
+    // with fewer singles than library effects draws its subset at random. (Until seed 2060
+    // the cycle was taken in the table's order and then shuffled: with 6 singles, the 12-case
+    // designs of seeds 2050–2060 never had a tone ring, an accelerometer low-pass or a UEMF
+    // as a single effect.)
+    let mut cycle: Vec<usize> = (0..lib.len()).collect();
+    rng.shuffle(&mut cycle);
+    let mut order: Vec<usize> = (0..n_single).map(|k| cycle[k % lib.len()]).collect();
     rng.shuffle(&mut order);
     for (k, u) in us.into_iter().enumerate() {
         let spec = effect_spec(lib[order[k]]).expect("library id");
