@@ -308,6 +308,13 @@ pub struct OrderCell {
     /// Residual energy of the order over the expected noise + replay-floor energy, pooled over
     /// the runs (Σ E_r / Σ E_f).
     pub ratio_to_noise: f64,
+    /// The same ratio with each run weighted by the inverse of its own floor, repeats of one
+    /// test condition averaged first, over all conditions but the one that carries most (0 with
+    /// fewer than two conditions): the gap map's second pooling
+    /// ([`Localisation::ratio_weighted`]). A run whose replay floor carries the order (near the
+    /// friction peak, or a brake command the closed ABS loop shaped around a ripple) no longer
+    /// dilutes an order the other conditions show well above theirs.
+    pub ratio_weighted: f64,
     /// Order energy as a fraction of the residual energy over the same samples.
     pub share_of_residual: f64,
     /// Above-floor order energy over the measured signal's order energy, square-rooted (an
@@ -320,8 +327,8 @@ pub struct OrderCell {
     /// while one run's replay that parts from the measured wheel carries broadband energy into
     /// every order band of that run alone.
     pub ratio_without_top_run: f64,
-    /// ratio_to_noise and ratio_without_top_run above the significance ratio of the gap map,
-    /// share_of_residual at least [`ORDER_MIN_SHARE`] and rel_to_signal at least
+    /// ratio_to_noise and ratio_without_top_run above the significance ratio of the gap map (or
+    /// ratio_weighted above it, which rests on two conditions at least), share_of_residual at least [`ORDER_MIN_SHARE`] and rel_to_signal at least
     /// [`DiagnoseOptions::model_tol`]: a gap of its own, reported in the localisation (band
     /// `order_<k>x`) when the gap map has none there.
     pub significant: bool,
@@ -338,10 +345,30 @@ impl OrderCell {
             phase: self.phase.clone(),
             share: self.share_of_residual,
             ratio_to_noise: self.ratio_to_noise,
-            ratio_weighted: 0.0,
+            ratio_weighted: self.ratio_weighted,
             rel_to_signal: self.rel_to_signal,
             by_run: self.by_run.clone(),
             significant: self.significant,
+        }
+    }
+}
+
+/// A gap locked to the wheel angle counts where the gap map does not already hold it: each
+/// significant order cell not covered by a significant cell of the same channel and phase
+/// whose band overlaps the order's swept frequencies is appended to `localisation` (band
+/// `order_<k>x`). Why: a ripple confined to the stops of one test condition, whose floors
+/// spread it below the gap map's ratio in every band (seed-2053 c002, a 65x brake-torque
+/// ripple).
+fn add_order_gaps(localisation: &mut Vec<Localisation>, order_map: &[OrderCell]) {
+    for o in order_map.iter().filter(|o| o.significant) {
+        let held = localisation.iter().any(|c| {
+            c.channel == o.channel
+                && c.band_hz[0] < o.band_hz[1]
+                && o.band_hz[0] < c.band_hz[1]
+                && c.phase == o.phase
+        });
+        if !held {
+            localisation.push(o.as_localisation());
         }
     }
 }
@@ -361,6 +388,17 @@ fn order_cells(
     const NO: usize = ORDERS.len();
     let np = PHASES.len();
     let mut out = Vec::new();
+    let run_data: Vec<Option<&reader::RunData>> = analysed
+        .iter()
+        .map(|a| case.runs.iter().find(|x| x.id == a.series.id))
+        .collect();
+    let found: Vec<&reader::RunData> = run_data.iter().flatten().copied().collect();
+    let cond_found = conditions(&found);
+    let mut it = cond_found.into_iter();
+    let cond: Vec<usize> = run_data
+        .iter()
+        .map(|r| r.and_then(|_| it.next()).unwrap_or(usize::MAX))
+        .collect();
     for (c, ch) in OUTPUTS.iter().enumerate() {
         let Some(fl) = floors.get(*ch) else { continue };
         let s2 = fl.rms * fl.rms;
@@ -369,15 +407,16 @@ fn order_cells(
         let mut er = [0.0; NO];
         let mut em = [0.0; NO];
         let mut e_ph = vec![[0.0; NO]; np];
-        // Per run (id, E_r, E_f) of each order: its ratio, and the pooling without the top run.
-        let mut per_run: [Vec<(&str, f64, f64)>; NO] = Default::default();
+        // Per run (id, E_r, E_f, condition) of each order: its ratio, the pooling without the
+        // top run and the weighted pooling.
+        let mut per_run: [Vec<(&str, f64, f64, usize)>; NO] = Default::default();
         let mut fmin = f64::INFINITY;
         let mut fmax: f64 = 0.0;
-        for a in analysed {
+        for (ia, a) in analysed.iter().enumerate() {
             let (Some(r), Some(meas)) = (&a.series.resid[c], &a.series.meas[c]) else {
                 continue;
             };
-            let Some(run) = case.runs.iter().find(|x| x.id == a.series.id) else {
+            let Some(run) = run_data[ia] else {
                 continue;
             };
             let Some(w) = run.col("omega_wheel") else {
@@ -415,7 +454,7 @@ fn order_cells(
                     0.0
                 };
                 if en_r > 0.0 {
-                    per_run[k].push((&a.series.id, m[k].energy, en_r));
+                    per_run[k].push((&a.series.id, m[k].energy, en_r, cond[ia]));
                 }
                 // Where the order's energy lies: a_k²/2 is its mean power per sample.
                 for (i, (env, ok)) in m[k].envelope.iter().zip(&m[k].valid).enumerate() {
@@ -449,26 +488,32 @@ fn order_cells(
                 .iter()
                 .max_by(|a, b| (a.1 / a.2).total_cmp(&(b.1 / b.2)));
             let without_top = match top {
-                Some((_, et, ft)) if per_run[k].len() >= 2 && en[k] - ft > 0.0 => {
+                Some((_, et, ft, _)) if per_run[k].len() >= 2 && en[k] - ft > 0.0 => {
                     (e[k] - et) / (en[k] - ft)
                 }
                 _ => 0.0,
             };
+            let pooled: Vec<(f64, f64, usize)> = per_run[k]
+                .iter()
+                .map(|(_, er, ef, c)| (*er, *ef, *c))
+                .collect();
+            let (_, weighted) = pooled_ratios(&pooled);
             out.push(OrderCell {
                 channel: (*ch).to_string(),
                 order: *ord,
                 band_hz: [ord * fmin.min(fmax), ord * fmax],
                 phase: PHASES[p_max].to_string(),
                 ratio_to_noise: ratio,
+                ratio_weighted: weighted,
                 share_of_residual: share,
                 rel_to_signal: rel,
                 by_run: per_run[k]
                     .iter()
-                    .map(|(id, er, ef)| ((*id).to_string(), er / ef))
+                    .map(|(id, er, ef, _)| ((*id).to_string(), er / ef))
                     .collect(),
                 ratio_without_top_run: without_top,
-                significant: ratio > opts.sig_ratio
-                    && without_top > opts.sig_ratio
+                significant: ((ratio > opts.sig_ratio && without_top > opts.sig_ratio)
+                    || weighted > opts.sig_ratio)
                     && share >= ORDER_MIN_SHARE
                     && rel >= opts.model_tol,
             });
@@ -1932,6 +1977,7 @@ fn which_effect(
             .filter(|c| c.significant)
             .cloned()
             .collect();
+        add_order_gaps(&mut p.remaining, &order_cells(case, &after, opts, floors));
         let cells = gap_map
             .iter()
             .filter(|c| c.significant)
@@ -1975,13 +2021,6 @@ fn which_effect(
     Ok(p)
 }
 
-/// A sensor-stage effect changes only what its own sensor reports. When every accepted effect
-/// is one and a significant gap is left in a channel none of them acts on, coherent with the
-/// residual of a channel they act on, the gap lies in the plant (seen by the other sensors
-/// too): the sensor effects are withdrawn and the status is
-/// `unexplained`, rather than a library effect named with false confidence. (Seeds 2026 and
-/// 2027: a brake-torque ripple, out of the library, was named wheel_speed_quantization both
-/// times, with the ripple's ax_body gap left untouched.) Returns whether it withdrew them.
 /// Largest |normalised cross-correlation| (lags ±50 samples, pooled over runs) of the
 /// residuals of channels `a` and `b`, band-passed to `band_hz` and restricted to `phase`.
 #[cfg(feature = "calibrate")]
@@ -2043,6 +2082,21 @@ fn pooled_max_xcorr(pairs: &[(Vec<f64>, Vec<f64>)], max_lag: isize) -> f64 {
 #[cfg(feature = "calibrate")]
 const REACH_COHERENCE: f64 = 0.5;
 
+/// A sensor-stage effect changes only what its own sensor reports, as a function of the
+/// quantity that sensor measures. When every accepted effect is one, a significant gap left
+/// with them
+///
+/// * in a channel none of them acts on, coherent with the residual of a channel they act on,
+///   or
+/// * locked to the wheel angle (an `order_<k>x` cell, in any channel: a tone ring or an
+///   accelerometer's filter turns a signal without order content into one without it, so
+///   such content is a force of the plant),
+///
+/// lies in the plant: the sensor effects are withdrawn and the status is `unexplained`, rather
+/// than a library effect named with false confidence. (Seeds 2026 and 2027: a brake-torque
+/// ripple, out of the library, was named wheel_speed_quantization both times, with the
+/// ripple's ax_body gap left untouched; seed-2059 c005: the same, with the ripple left at
+/// order 2 of ω itself.) Returns whether it withdrew them.
 #[cfg(feature = "calibrate")]
 fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) -> f64) -> bool {
     let ids: Vec<effects::EffectId> = p
@@ -2063,21 +2117,41 @@ fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) 
     let outside: Vec<&Localisation> = p
         .remaining
         .iter()
-        .filter(|c| !reach.contains(&c.channel.as_str()))
-        .filter(|c| coherence(c, &reach) >= REACH_COHERENCE)
+        .filter(|c| {
+            c.band.starts_with("order_")
+                || (!reach.contains(&c.channel.as_str()) && coherence(c, &reach) >= REACH_COHERENCE)
+        })
         .collect();
     if outside.is_empty() {
         return false;
     }
-    let mut chans: Vec<&str> = outside.iter().map(|c| c.channel.as_str()).collect();
+    let mut chans: Vec<String> = outside
+        .iter()
+        .map(|c| {
+            if c.band.starts_with("order_") {
+                format!("{} at wheel {}", c.channel, c.band)
+            } else {
+                c.channel.clone()
+            }
+        })
+        .collect();
     chans.sort_unstable();
     chans.dedup();
-    let share: f64 = outside.iter().map(|c| c.share).sum();
+    let (orders, cells): (Vec<&&Localisation>, Vec<&&Localisation>) =
+        outside.iter().partition(|c| c.band.starts_with("order_"));
+    let share: f64 = cells.iter().map(|c| c.share).sum();
+    let order_share: f64 = orders.iter().map(|c| c.share).fold(0.0, f64::max);
     for c in p.candidates.iter_mut() {
         if c.accepted == Some(true) && ids.iter().any(|id| id.id() == c.id) {
             c.accepted = Some(false);
-            c.evidence
-                .insert("plant_gap_share_outside_reach".into(), share);
+            if !cells.is_empty() {
+                c.evidence
+                    .insert("plant_gap_share_outside_reach".into(), share);
+            }
+            if !orders.is_empty() {
+                c.evidence
+                    .insert("plant_order_gap_share_of_residual".into(), order_share);
+            }
             c.confounded_with.push(format!(
                 "withdrawn: a sensor-stage effect cannot explain the significant gap left in {}",
                 chans.join(", ")
@@ -2136,20 +2210,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     let order_map = order_cells(case, &analysed, opts, &floors);
     let mut localisation: Vec<Localisation> =
         gap_map.iter().filter(|c| c.significant).cloned().collect();
-    // A gap locked to the wheel angle counts where the gap map does not already hold it: a
-    // ripple confined to the stops of one test condition, whose floors spread it below the
-    // gap map's ratio in every band (seed-2053 c002, a 65x brake-torque ripple).
-    for o in order_map.iter().filter(|o| o.significant) {
-        let held = localisation.iter().any(|c| {
-            c.channel == o.channel
-                && c.band_hz[0] < o.band_hz[1]
-                && o.band_hz[0] < c.band_hz[1]
-                && c.phase == o.phase
-        });
-        if !held {
-            localisation.push(o.as_localisation());
-        }
-    }
+    add_order_gaps(&mut localisation, &order_map);
     let status = if localisation.is_empty() {
         "none"
     } else {
@@ -2495,7 +2556,7 @@ pub fn markdown(r: &Report) -> String {
     if !r.fallback.is_empty() {
         let _ = writeln!(
             s,
-            "## Outside the library: the missing force per equation (sparse regression, leave-one-run-out)\n\n| equation | from | RMS | held-out R² | worst fold R² | validated | terms |\n|---|---|---|---|---|---|---|"
+            "## Outside the library: the missing force per equation (sparse regression, leave-one-run-out)\n\n| equation | from | RMS | held-out R² | worst fold R² (run, its share of the force's energy) | validated | terms |\n|---|---|---|---|---|---|---|"
         );
         for f in &r.fallback {
             let terms: Vec<String> = f
@@ -2504,14 +2565,22 @@ pub fn markdown(r: &Report) -> String {
                 .zip(&f.coefficients)
                 .map(|(t, c)| format!("{c:.3e}·{t}"))
                 .collect();
+            let worst = f
+                .folds
+                .iter()
+                .min_by(|a, b| a.r2.total_cmp(&b.r2))
+                .map_or(String::new(), |w| {
+                    format!(" ({}, {:.3})", w.run, w.energy_share)
+                });
             let _ = writeln!(
                 s,
-                "| {} | {} | {:.3e} | {:.3} | {:.3} | {} | {} |",
+                "| {} | {} | {:.3e} | {:.3} | {:.3}{} | {} | {} |",
                 f.equation,
                 f.channel,
                 f.rms,
                 f.r2_heldout,
                 f.min_fold_r2,
+                worst,
                 f.validated,
                 if terms.is_empty() {
                     "–".into()

@@ -886,14 +886,21 @@ pub struct Thresholds {
     pub min_pooled_r2: f64,
     /// Minimum held-out R² of every fold (a law must not hurt any run).
     pub min_fold_r2: f64,
+    /// …unless the fold's excess error SSE − SST is at most this fraction of the target's
+    /// energy over all folds, ΣSST (used by [`validated_cv`]): a run that barely carries the
+    /// force (a cruise on a smooth road beside the stops a cubic spring works in) has an R² of
+    /// two noise-level numbers, and a law that costs it a hundredth of the whole does not
+    /// hurt it in any sense that matters.
+    pub max_fold_excess: f64,
 }
 
 impl Default for Thresholds {
-    /// Pooled R² ≥ 0.3 and every fold ≥ 0.
+    /// Pooled R² ≥ 0.3 and every fold ≥ 0 (or its excess error ≤ 1 % of ΣSST).
     fn default() -> Self {
         Self {
             min_pooled_r2: 0.3,
             min_fold_r2: 0.0,
+            max_fold_excess: 0.01,
         }
     }
 }
@@ -903,6 +910,18 @@ impl Default for Thresholds {
 /// positive pooled threshold.
 pub fn validated(r2_pooled: f64, min_fold_r2: f64, thresholds: &Thresholds) -> bool {
     r2_pooled >= thresholds.min_pooled_r2 && min_fold_r2 >= thresholds.min_fold_r2
+}
+
+/// Verdict on a cross-validation: the pooled R² reaches its threshold, and every fold reaches
+/// the fold threshold or costs at most [`Thresholds::max_fold_excess`] of the target's energy
+/// over all folds (NaN: false).
+pub fn validated_cv(cv: &CvResult, thresholds: &Thresholds) -> bool {
+    let total: f64 = cv.folds.iter().map(|f| f.sst).sum();
+    let fold_ok = |f: &Fold| {
+        f.r2 >= thresholds.min_fold_r2
+            || (total > 0.0 && (f.sse - f.sst) / total <= thresholds.max_fold_excess)
+    };
+    cv.r2_pooled >= thresholds.min_pooled_r2 && cv.folds.iter().all(fold_ok)
 }
 
 #[cfg(test)]
@@ -1103,6 +1122,56 @@ mod tests {
             !validated(cv.r2_pooled, cv.min_fold_r2, &Thresholds::default()),
             "{cv:?}"
         );
+        assert!(!validated_cv(&cv, &Thresholds::default()), "{cv:?}");
+    }
+
+    #[test]
+    fn a_fold_that_barely_carries_the_force_may_miss_it_by_a_hundredth_of_the_whole() {
+        let fold = |sse: f64, sst: f64| Fold {
+            run: 0,
+            lambda: 0.1,
+            support: vec![],
+            sse,
+            sst,
+            r2: r2(sse, sst),
+        };
+        let cv = |folds: Vec<Fold>| {
+            let (sse, sst) = folds
+                .iter()
+                .fold((0.0, 0.0), |a, f| (a.0 + f.sse, a.1 + f.sst));
+            CvResult {
+                r2_pooled: r2(sse, sst),
+                min_fold_r2: folds.iter().map(|f| f.r2).fold(f64::INFINITY, f64::min),
+                folds,
+                fit: SparseFit {
+                    support: vec![],
+                    support_index: vec![],
+                    coefficients: vec![],
+                    standardized: vec![],
+                    lambda: 0.1,
+                    iterations: 0,
+                    r2_train: 0.0,
+                },
+                path: vec![],
+            }
+        };
+        let th = Thresholds::default();
+        // Two stops carry the force (R² 0.8); a cruise holds 1.6 % of the target's energy
+        // and the law leaves it 20 % worse than zero: 0.3 % of the whole (seed-2060 c010's
+        // cubic spring, strut fold of r2_c47_B).
+        let ok = cv(vec![fold(20.0, 100.0), fold(20.0, 100.0), fold(3.84, 3.2)]);
+        assert!(ok.min_fold_r2 < 0.0 && validated_cv(&ok, &th));
+        assert!(!validated(ok.r2_pooled, ok.min_fold_r2, &th));
+        // The same cost on a run that carries a third of the energy is a law that hurts it.
+        let bad = cv(vec![
+            fold(20.0, 100.0),
+            fold(20.0, 100.0),
+            fold(120.0, 100.0),
+        ]);
+        assert!(bad.r2_pooled >= th.min_pooled_r2 && !validated_cv(&bad, &th));
+        // A small run far worse than zero: its excess (6 − 3.2 of 203) is 1.4 %.
+        let worse = cv(vec![fold(20.0, 100.0), fold(20.0, 100.0), fold(6.0, 3.2)]);
+        assert!(!validated_cv(&worse, &th));
     }
 
     #[test]

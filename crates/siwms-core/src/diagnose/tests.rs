@@ -1075,6 +1075,47 @@ fn a_sensor_effect_whose_gap_stays_in_its_own_sensor_is_kept() {
 
 #[cfg(feature = "calibrate")]
 #[test]
+fn a_sensor_effect_that_leaves_a_wheel_order_in_its_own_sensor_is_withdrawn() {
+    // Seed-2059 c005: a 6.5 % brake-torque ripple at order 2, named as a tone ring that took
+    // 17 % of omega_wheel's error above the noise and left the order. A tone ring or an
+    // accelerometer filter cannot make content locked to the wheel angle: whatever the
+    // coherence with the other sensors, the order is the plant's.
+    let order = |ch: &str| Localisation {
+        band: "order_2x".into(),
+        band_hz: [1.6, 16.0],
+        ..cell(ch)
+    };
+    for (effect, ch) in [
+        ("wheel_speed_quantization", "omega_wheel"),
+        ("accel_lowpass", "ax_body"),
+    ] {
+        let mut p = part2(&[effect], &[]);
+        p.remaining = vec![cell(ch), order(ch)];
+        assert!(sensor_reach_check(&mut p, |_, _| 0.0), "{effect}");
+        assert_eq!(p.status, "unexplained");
+        assert!(p.effects.is_empty());
+        let c = &p.candidates[0];
+        assert_eq!(c.accepted, Some(false));
+        assert!(c.evidence.contains_key("plant_order_gap_share_of_residual"));
+        assert!(!c.evidence.contains_key("plant_gap_share_outside_reach"));
+        assert!(
+            c.confounded_with
+                .iter()
+                .any(|m| m.contains(&format!("{ch} at wheel order_2x"))),
+            "{:?}",
+            c.confounded_with
+        );
+    }
+    // A plant effect may have left the order (an eccentricity missed beside a brake lag):
+    // nothing is withdrawn.
+    let mut p = part2(&["brake_lag", "wheel_speed_quantization"], &[]);
+    p.remaining = vec![order("omega_wheel")];
+    assert!(!sensor_reach_check(&mut p, |_, _| 0.0));
+    assert_eq!(p.effects.len(), 2);
+}
+
+#[cfg(feature = "calibrate")]
+#[test]
 fn a_plant_effect_among_the_accepted_keeps_the_sensor_effect() {
     // brake_lag acts on the plant: the ax_body gap may be its imperfect form.
     let mut p = part2(
@@ -1627,6 +1668,162 @@ fn a_ripple_locked_to_the_wheel_angle_is_a_gap_of_the_order_map() {
         .find(|o| o.channel == "omega_wheel" && o.order == 2.0)
         .unwrap();
     assert!(o.ratio_without_top_run > opts.sig_ratio, "{o:?}");
+}
+
+/// The design of seed-2059 c005 (six runs: two repeats of a wet 56 km/h stop, a cement
+/// cruise, three single wet stops, the last with the motor on).
+fn diluted_ripple_design_toml(effects: &str) -> String {
+    campaign_toml(
+        450409775,
+        [1.0077, 1.0667, 0.9760, 0.9802],
+        [0.00869, 0.0407, 0.0227, 0.0104, 14.2, 8.31e-5, 0.0641],
+        effects,
+        &[
+            (
+                "r0_b56_C_wet",
+                "abs_braking",
+                55.7,
+                "wet_asphalt",
+                "C",
+                1798781652,
+                0,
+            ),
+            (
+                "r1_b56_C_wet",
+                "abs_braking",
+                55.7,
+                "wet_asphalt",
+                "C",
+                1798781652,
+                1,
+            ),
+            (
+                "r2_c56_C",
+                "constant_speed",
+                56.1,
+                "dry_cement",
+                "C",
+                1975761382,
+                0,
+            ),
+            (
+                "r3_b52_B_wet",
+                "abs_braking",
+                52.3,
+                "wet_asphalt",
+                "B",
+                797502775,
+                0,
+            ),
+            (
+                "r4_b41_C_wet",
+                "abs_braking",
+                40.9,
+                "wet_asphalt",
+                "C",
+                1310588961,
+                0,
+            ),
+            (
+                "r5_b48_C_wet_m",
+                "abs_braking",
+                47.6,
+                "wet_asphalt",
+                "C",
+                1692102082,
+                0,
+            ),
+        ],
+        Some("road_z"),
+    )
+    .replace(
+        "id = \"r5_b48_C_wet_m\"\n",
+        "id = \"r5_b48_C_wet_m\"\nmotor_on = true\n",
+    )
+}
+
+/// A brake-torque ripple (6.5 % at order 2, 79× the noise) that the stops show at 35–53× their
+/// order floors, pooled by energy to 4.7×: the cruise and the motor-on stop have floors that
+/// carry the order about as large as their residuals (ratio 1.2 and 1.1) and dominate the sum.
+/// The order map's weighted pooling (the gap map's: each run by its own floor, repeats first
+/// averaged, the top condition left out) holds it at about 20×, and the case is
+/// `unexplained` with that cell, where it was `none` in part 1 and the full diagnosis named a
+/// tone ring (seed-2059 c005). The same design without the ripple is `none`.
+#[test]
+fn an_order_gap_diluted_by_the_floors_of_other_runs_counts_by_the_weighted_pooling() {
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..DiagnoseOptions::default()
+    };
+    let (null, _) = case_from(&diluted_ripple_design_toml(""));
+    let d = diagnose(&null, &opts).unwrap();
+    assert_eq!(d.report.status, "none", "{:?}", d.report.localisation);
+    for o in &d.report.order_map {
+        assert!(o.ratio_weighted < 0.5 * opts.sig_ratio, "null order {o:?}");
+    }
+    let (case, _) = case_from(&diluted_ripple_design_toml(
+        "brake_torque_ripple = { amplitude = 0.0653, order = 2.0 }",
+    ));
+    let d = diagnose(&case, &opts).unwrap();
+    let o = d
+        .report
+        .order_map
+        .iter()
+        .find(|o| o.channel == "omega_wheel" && o.order == 2.0)
+        .unwrap();
+    eprintln!("{o:?}");
+    assert!(o.ratio_to_noise < opts.sig_ratio, "not diluted: {o:?}");
+    assert!(o.ratio_weighted > opts.sig_ratio && o.significant, "{o:?}");
+    assert_eq!(d.report.status, "unexplained");
+    assert!(d
+        .report
+        .localisation
+        .iter()
+        .any(|c| c.channel == "omega_wheel" && c.band == "order_2x"));
+    // The fallback says which equation misses which force: the wheel's, a brake-torque
+    // ripple at order 2, the law T_x = −a·T_cal·sin(2θ_mr) with a = 0.0653 (the command stands
+    // for T_cal: the truth has no caliper lag here). Its target (I_t + I_mr)·ṙ_ω is T_x less
+    // the share the contact force takes up (more slip, more braking force, within a few ms),
+    // so the amplitude comes out below a: 0.70 a here; half of a to a little above it is
+    // what the target's definition allows.
+    for f in &d.report.fallback {
+        eprintln!(
+            "{} r2 {:.3} min {:.3} rms {:.1} {:?} {:?}",
+            f.equation, f.r2_heldout, f.min_fold_r2, f.rms, f.terms, f.coefficients
+        );
+    }
+    let wheel = d
+        .report
+        .fallback
+        .iter()
+        .find(|f| f.channel == "omega_wheel")
+        .expect("the wheel equation's fit");
+    assert!(wheel.validated, "{wheel:?}");
+    let ripple = format!("T_brake_cmd*sin(2 theta{})", fallback::RUN_PHASE);
+    let k = wheel
+        .terms
+        .iter()
+        .position(|t| *t == ripple)
+        .expect("the ripple's term");
+    let a = wheel.coefficients[k];
+    assert!(a > 0.5 * 0.0653 && a < 1.1 * 0.0653, "amplitude {a}");
+    // On the null of the design, with its analysed runs, nothing validates.
+    let (null, _) = case_from(&diluted_ripple_design_toml(""));
+    let d0 = diagnose(&null, &opts).unwrap();
+    let analysed: Vec<Analysed> = d0
+        .series
+        .iter()
+        .cloned()
+        .zip(d0.report.runs.iter().cloned())
+        .map(|(series, summary)| Analysed { series, summary })
+        .collect();
+    for f in fallback::fallback(&null, &analysed).unwrap() {
+        eprintln!(
+            "null: {} r2 {:.3} min {:.3} {:?}",
+            f.equation, f.r2_heldout, f.min_fold_r2, f.terms
+        );
+        assert!(!f.validated, "{f:?}");
+    }
 }
 
 /// A null whose replay parts from the measured wheel in one run alone (regenerated from the
