@@ -1571,15 +1571,25 @@ pub(crate) struct GapOut {
 /// Whether two runs repeat the same test condition: the same manoeuvre, surface (friction
 /// law) and motor state, initial speeds within 2 %, and the same kind of road (flat, the same
 /// ISO class, or measured — a profile measured in time is unique to its run even when the run
-/// repeats another on the same track, so measured profiles are not told apart). Repeats share
+/// repeats another on the same track, so measured profiles are not told apart, unless both
+/// runs declared an ISO class beside their `road_z` column and the classes differ: a class-B
+/// and a class-C track are not one track; seed-2061 c011's ripple stops at 60 km/h on B and
+/// 59 km/h on C were one condition). Repeats share
 /// their model-form mismatch (the same plant at the same operating point), so for the
 /// inverse-floor pooling of [`pooled_ratios`] they are one piece of evidence, not several; when
 /// in doubt two runs count as one condition, so that repeats are never taken for independent
 /// evidence.
 pub(crate) fn same_condition(a: &reader::RunData, b: &reader::RunData) -> bool {
     let road = match (&a.road, &b.road) {
-        (reader::RunRoad::Flat, reader::RunRoad::Flat)
-        | (reader::RunRoad::Measured { .. }, reader::RunRoad::Measured { .. }) => true,
+        (reader::RunRoad::Flat, reader::RunRoad::Flat) => true,
+        (
+            reader::RunRoad::Measured {
+                declared_class: ca, ..
+            },
+            reader::RunRoad::Measured {
+                declared_class: cb, ..
+            },
+        ) => ca.is_none() || cb.is_none() || ca == cb,
         (reader::RunRoad::Iso { class: ca, .. }, reader::RunRoad::Iso { class: cb, .. }) => {
             ca == cb
         }

@@ -95,6 +95,8 @@ pub enum RunRoad {
     Measured {
         /// File name.
         file: String,
+        /// ISO class the run declared besides its `road_z` column (None for a road file).
+        declared_class: Option<IsoClass>,
         /// Distances.
         x: Vec<f64>,
         /// Elevations.
@@ -547,6 +549,7 @@ pub fn read_case(
                         Ok((x, z)) => {
                             road = RunRoad::Measured {
                                 file: f.to_string(),
+                                declared_class: None,
                                 x,
                                 z,
                             }
@@ -641,8 +644,13 @@ pub fn read_case(
                                     road_label(&road)
                                 ),
                             ));
+                            let declared_class = match &road {
+                                RunRoad::Iso { class, .. } => Some(*class),
+                                _ => None,
+                            };
                             road = RunRoad::Measured {
                                 file: format!("{}:road_z", file.get_ref()),
+                                declared_class,
                                 x,
                                 z: zs,
                             };

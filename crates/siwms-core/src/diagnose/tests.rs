@@ -908,7 +908,7 @@ road = { file = "road_a.csv" }
         let c = read(&case, Some(csv), None).unwrap();
         let run = &c.runs[0];
         assert!(run.road_in_time);
-        let RunRoad::Measured { x, z, file } = &run.road else {
+        let RunRoad::Measured { x, z, file, .. } = &run.road else {
             panic!("expected a measured road, got {:?}", run.road);
         };
         assert_eq!(file, "r1.csv:road_z");
@@ -1504,6 +1504,28 @@ road = { iso_class = "B" }
     }
     let runs = [&base, &faster, &rep, &motor, &wet, &road];
     assert_eq!(conditions(&runs), vec![0, 1, 0, 2, 3, 4]);
+    // Profiles measured in time are one kind of road, unless both runs declared ISO classes
+    // beside their road_z columns and the classes differ (seed-2061 c011).
+    use crate::road::IsoClass;
+    let measured = |class: Option<IsoClass>| {
+        let mut r = base.clone();
+        r.road = reader::RunRoad::Measured {
+            file: "b50.csv:road_z".into(),
+            declared_class: class,
+            x: vec![0.0, 1.0, 2.0],
+            z: vec![0.0; 3],
+        };
+        r
+    };
+    let (on_b, on_b2, on_c, unknown) = (
+        measured(Some(IsoClass::B)),
+        measured(Some(IsoClass::B)),
+        measured(Some(IsoClass::C)),
+        measured(None),
+    );
+    assert!(same_condition(&on_b, &on_b2));
+    assert!(!same_condition(&on_b, &on_c));
+    assert!(same_condition(&on_b, &unknown) && same_condition(&unknown, &on_c));
 }
 
 /// One run of a generated campaign (1 s): id, manoeuvre, v0 (km/h), surface, ISO road class,
