@@ -270,7 +270,6 @@ pub(crate) fn fallback(case: &Case, analysed: &[Analysed]) -> Result<Vec<Equatio
                     derivative(t, &rs).iter().map(|d| inertia * d).collect()
                 }
             };
-            weights.push(sample_weights(t, &s.window_starts, &s.floor_mask));
             // The missing force is a law of the true state: the measured deflection where
             // there is one (its noise, ~0.1 mm, is small beside the deflection), else the
             // replay's. Its rate from the same 30 Hz smoothing as the target's ṙ_z.
@@ -289,7 +288,6 @@ pub(crate) fn fallback(case: &Case, analysed: &[Analysed]) -> Result<Vec<Equatio
             let theta = super::orders::wheel_angle(t, w);
             let u = run.col("T_brake_cmd").unwrap_or(&[]).to_vec();
             if theta.len() != t.len() || u.len() != t.len() {
-                weights.pop();
                 continue;
             }
             let signals = RunSignals {
@@ -313,9 +311,10 @@ pub(crate) fn fallback(case: &Case, analysed: &[Analysed]) -> Result<Vec<Equatio
                     f.values = smooth(t, &f.values, WHEEL_FC_HZ);
                 }
             }
-            let w = weights.last().map_or(&[][..], |w| w.as_slice());
-            feats.push(align_angle_pairs(lib, &y, w));
+            let wt = sample_weights(t, &s.window_starts, &s.floor_mask);
+            feats.push(align_angle_pairs(lib, &y, &wt));
             targets.push(y);
+            weights.push(wt);
             ids.push(s.id.clone());
         }
         if feats.len() < 2 {

@@ -328,7 +328,8 @@ pub struct OrderCell {
     /// every order band of that run alone.
     pub ratio_without_top_run: f64,
     /// ratio_to_noise and ratio_without_top_run above the significance ratio of the gap map (or
-    /// ratio_weighted above it, which rests on two conditions at least), share_of_residual at least [`ORDER_MIN_SHARE`] and rel_to_signal at least
+    /// ratio_weighted above it, which rests on two conditions at least), share_of_residual at
+    /// least [`ORDER_MIN_SHARE`] and rel_to_signal at least
     /// [`DiagnoseOptions::model_tol`]: a gap of its own, reported in the localisation (band
     /// `order_<k>x`) when the gap map has none there.
     pub significant: bool,
@@ -388,17 +389,16 @@ fn order_cells(
     const NO: usize = ORDERS.len();
     let np = PHASES.len();
     let mut out = Vec::new();
-    let run_data: Vec<Option<&reader::RunData>> = analysed
+    let run_data: Vec<&reader::RunData> = analysed
         .iter()
-        .map(|a| case.runs.iter().find(|x| x.id == a.series.id))
+        .map(|a| {
+            case.runs
+                .iter()
+                .find(|x| x.id == a.series.id)
+                .expect("analysed run in the case")
+        })
         .collect();
-    let found: Vec<&reader::RunData> = run_data.iter().flatten().copied().collect();
-    let cond_found = conditions(&found);
-    let mut it = cond_found.into_iter();
-    let cond: Vec<usize> = run_data
-        .iter()
-        .map(|r| r.and_then(|_| it.next()).unwrap_or(usize::MAX))
-        .collect();
+    let cond = conditions(&run_data);
     for (c, ch) in OUTPUTS.iter().enumerate() {
         let Some(fl) = floors.get(*ch) else { continue };
         let s2 = fl.rms * fl.rms;
@@ -416,10 +416,7 @@ fn order_cells(
             let (Some(r), Some(meas)) = (&a.series.resid[c], &a.series.meas[c]) else {
                 continue;
             };
-            let Some(run) = run_data[ia] else {
-                continue;
-            };
-            let Some(w) = run.col("omega_wheel") else {
+            let Some(w) = run_data[ia].col("omega_wheel") else {
                 continue;
             };
             let t = &a.series.t;
