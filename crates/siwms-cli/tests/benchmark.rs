@@ -147,6 +147,36 @@ fn small_designs_draw_their_single_effects_from_the_whole_library() {
 }
 
 #[test]
+fn the_strongest_bearing_clearance_is_below_the_static_bearing_deflection_of_any_reality() {
+    // The truth's Hertzian contact carries the static load W_b = (m_s + m_ms)·g at k_bear's
+    // deflection W_b/k_bear and refuses a clearance beyond it (seed 2062 skipped c001 at
+    // 1.75e-4 m against 1.51e-4 m); the design perturbs m_s down to 0.92 and keeps k_bear.
+    let v = siwms_core::params::Config::default().vehicle;
+    let d0_min = (0.92 * v.m_s + v.m_ms) * v.g / v.k_bear;
+    let spec = design::effect_spec("bearing_clearance").unwrap();
+    let c = design::draw_effect(spec, 1.0).params["clearance_m"];
+    assert!(
+        c < 0.97 * d0_min,
+        "clearance {c} m, static deflection {d0_min} m"
+    );
+    for seed in 2040..2080 {
+        for case in design(20, seed) {
+            if let Some(e) = case.effects.iter().find(|e| e.id == "bearing_clearance") {
+                let toml = case.gen_toml(true);
+                let cfg = GenConfig::from_toml_str(&toml).unwrap();
+                let (truth, _, _) = cfg.truth_params().unwrap();
+                let t = truth.vehicle;
+                let d0 = (t.m_s + t.m_ms) * t.g / t.k_bear;
+                assert!(
+                    e.params["clearance_m"] < d0,
+                    "seed {seed}: {e:?} against {d0}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
 fn effect_parameters_are_log_uniform_between_weak_and_strong() {
     let spec = design::effect_spec("brake_lag").unwrap();
     let weak = design::draw_effect(spec, 0.0);

@@ -108,7 +108,10 @@ pub const EFFECTS: [EffectSpec; 11] = [
     EffectSpec {
         id: "bearing_clearance",
         in_library: true,
-        params: &[p("clearance_m", 2e-6, 2e-4)],
+        // The strong end stays below the static bearing deflection W_b/k_bear of the lightest
+        // reality (m_s × 0.92: 1.49e-4 m), where the truth's Hertzian law derives k_h; until
+        // seed 2062 it was 2e-4 and the draws above 1.49e-4 m were skipped as generator errors.
+        params: &[p("clearance_m", 2e-6, 1.4e-4)],
     },
     EffectSpec {
         id: "static_eccentricity",
