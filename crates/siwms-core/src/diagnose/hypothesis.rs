@@ -143,6 +143,14 @@ fn heldout_ok(e: &EffectEntry, h: &HypOptions, n_runs: usize) -> bool {
 /// caller asks, too, that the model with the effect leaves no significant cell in the gap map:
 /// an out-of-library force 100× the noise that a library effect absorbs by 6 % leaves most of
 /// its gap (seed-2037 c010, a brake-torque ripple: a brake lag by 6 %).
+///
+/// Whichever set carries the claim, the effect must improve its own signature channels
+/// (robust held-out shrink > 0): a small effect is the whole story only where it shows. A
+/// brake command logged 15 % above the applied torque (an out-of-library gain error on the
+/// design of seed-2061 c001) was fitted as a 5 ms brake lag that removed 13 % of all
+/// channels' held-out residual on every fold while ω, the lag's own channel, got 1.8 % worse
+/// (31 % in squared error); among the 99 accepted effects of the blind seeds 2050–2061 the
+/// smallest own-channel shrink is 0.046.
 fn heldout_consistent(e: &EffectEntry, h: &HypOptions) -> bool {
     let own = e.evidence["heldout_shrink_robust"];
     let all = e.evidence["heldout_shrink_all_channels_robust"];
@@ -153,7 +161,7 @@ fn heldout_consistent(e: &EffectEntry, h: &HypOptions) -> bool {
     let every = |k: &str| e.evidence[k] as usize >= active;
     let claim_own = own >= h.min_consistent_shrink && every("folds_improved_own_robust");
     let claim_all = all >= h.min_consistent_shrink && every("folds_improved_robust");
-    (claim_own || claim_all) && own > -h.heldout_tol && all > -h.heldout_tol
+    (claim_own || claim_all) && own > 0.0 && all > -h.heldout_tol
 }
 
 /// ΔBIC of a fit (residual `r1`, laid out as `r0`) over the current model (`r0`), with a
@@ -1575,9 +1583,14 @@ pub(crate) fn test_effects(
                 } else if heldout_consistent(e, h) {
                     // The consistent path: the model with the effect must leave no
                     // significant cell in the gap map (a replay that fails leaves it unproven).
+                    // A replay that still runs away from the measured wheel counts as a cell.
                     let left = super::gap_with(case, opts, &tested[i].1, floors, &bands)
                         .ok()
-                        .map(|(_, g)| g.gap_map.iter().filter(|c| c.significant).count());
+                        .map(|(runs, g)| {
+                            let runaway = super::runaway_share(runs.iter().map(|a| &a.summary))
+                                > super::RUNAWAY_GAP_SHARE;
+                            g.gap_map.iter().filter(|c| c.significant).count() + runaway as usize
+                        });
                     let e = &mut tested[i].0;
                     e.evidence.insert("consistent_path".into(), 1.0);
                     if let Some(n) = left {
@@ -3081,6 +3094,13 @@ mod tests {
         assert!(!heldout_consistent(&entry(0.04, 0.04, 6.0, 6.0, 6.0), &h));
         // A loss beyond the tolerance on the other set.
         assert!(!heldout_consistent(&entry(0.08, -0.03, 6.0, 6.0, 6.0), &h));
+        // Every fold better on all channels, but the effect's own channels worse, if within
+        // the tolerance (the brake lag fitted to a brake-gain error): not its signature.
+        assert!(!heldout_consistent(
+            &entry(-0.018, 0.126, 3.0, 6.0, 6.0),
+            &h
+        ));
+        assert!(heldout_consistent(&entry(0.004, 0.126, 3.0, 6.0, 6.0), &h));
     }
 
     #[test]

@@ -526,6 +526,10 @@ pub struct Gap {
     pub per_channel: BTreeMap<String, ChannelGap>,
     /// Paper indexes (rva, rtdl, lafr, snr), means over the ABS runs.
     pub indexes: BTreeMap<String, IndexPair>,
+    /// Share of the braking time (brake onset and ABS phases, all runs compared in time) in
+    /// which the replayed wheel runs away from the measured one (`runs[].runaway_s` pooled;
+    /// 0 without braking).
+    pub runaway_share: f64,
     /// gap_after only: the shrink of every significant cell of gap_before.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub cells: Vec<CellShrink>,
@@ -653,6 +657,12 @@ pub struct RunSummary {
     pub compared_in_time: bool,
     /// Gaps (t before, t after).
     pub gaps: Vec<(f64, f64)>,
+    /// Braking time (s: brake onset and both ABS phases) compared in time.
+    pub braking_s: f64,
+    /// Braking time (s) in which the replayed wheel, as its sensor reports it, departs from
+    /// the measured one by more than a slip of 0.1 (r_t·|ω_m − ω_r|/|v_m|): the replay has
+    /// run towards lock or spin-up there ([`replay_runaway_s`]), by phase.
+    pub runaway_s: BTreeMap<String, f64>,
     /// Sensor offsets taken out of the comparison ([`OFFSET_FREE`]): the measured mean minus
     /// the replayed mean of each such channel present (m for z_susp, m/s² for the
     /// accelerometers). Against a vertical accelerometer's noise, an offset well beyond
@@ -1263,6 +1273,18 @@ pub(crate) fn analyse_run_with(
             phase_s.insert((*name).to_string(), n as f64 * dt);
         }
     }
+    let w_col = sensors::output_index("omega_wheel").expect("output");
+    let (braking_s, runaway_s) = match (&meas[w_col], compared) {
+        (Some(m), true) => replay_runaway_s(
+            &t,
+            &phase,
+            run.col("v_vehicle").expect("req"),
+            m,
+            &simf[w_col],
+            case.config.tire.r_t,
+        ),
+        _ => (0.0, BTreeMap::new()),
+    };
     // Time skew of each channel against the model: lag of the largest correlation of the
     // (0.5 Hz high-passed) measured and simulated signals.
     let mut skew_s = BTreeMap::new();
@@ -1367,6 +1389,8 @@ pub(crate) fn analyse_run_with(
             indexes: idx,
             compared_in_time: compared,
             gaps: run.gaps.clone(),
+            braking_s,
+            runaway_s,
             offset,
         },
         series: RunSeries {
@@ -1383,6 +1407,119 @@ pub(crate) fn analyse_run_with(
             resid_alt,
         },
     })
+}
+
+/// Braking time and the part of it in which a replayed wheel runs away from the measured one
+/// (s, s): over the samples of the brake onset and the two ABS phases (indexes 1–3 of
+/// [`PHASES`]) at times `t`, those whose slip departure r_t·|ω_m − ω_r|/max(|v_m|,
+/// [`crate::tire::SLIP_SPEED_FLOOR`]) exceeds 0.1, each counted with the median sample
+/// period. A model that lacks a large part of the wheel's torque balance cannot follow the
+/// measured wheel for a replay window; a right one runs away only in rare episodes near the
+/// friction peak.
+fn replay_runaway_s(
+    t: &[f64],
+    phase: &[usize],
+    v_m: &[f64],
+    omega_m: &[f64],
+    omega_r: &[f64],
+    r_t: f64,
+) -> (f64, BTreeMap<String, f64>) {
+    let dt = median_dt(t);
+    let mut n_b = 0usize;
+    let mut n_r = [0usize; PHASES.len()];
+    for i in 0..t
+        .len()
+        .min(phase.len())
+        .min(omega_m.len())
+        .min(omega_r.len())
+    {
+        if !(1..=3).contains(&phase[i]) {
+            continue;
+        }
+        n_b += 1;
+        let dep =
+            r_t * (omega_m[i] - omega_r[i]).abs() / v_m[i].abs().max(crate::tire::SLIP_SPEED_FLOOR);
+        if dep > replay::RUNAWAY_SLIP {
+            n_r[phase[i]] += 1;
+        }
+    }
+    let by_phase = PHASES
+        .iter()
+        .zip(n_r)
+        .filter(|(_, n)| *n > 0)
+        .map(|(p, n)| ((*p).to_string(), n as f64 * dt))
+        .collect();
+    (n_b as f64 * dt, by_phase)
+}
+
+/// Pooled [`RunSummary::runaway_s`] over [`RunSummary::braking_s`] (0 without braking).
+fn runaway_share<'a>(runs: impl Iterator<Item = &'a RunSummary>) -> f64 {
+    let (b, r) = runs.fold((0.0, 0.0), |(b, r), s| {
+        (b + s.braking_s, r + s.runaway_s.values().sum::<f64>())
+    });
+    if b > 0.0 {
+        r / b
+    } else {
+        0.0
+    }
+}
+
+/// Largest share of the braking time in which the replayed wheel may run away from the
+/// measured one (`Gap::runaway_share`) before that is itself a gap: a model that reproduces
+/// the wheel's torque balance loses the measured wheel only in rare episodes near the friction
+/// peak (at most 1.4 % of the braking time on the 50 nulls of the blind seeds 2050–2062),
+/// while a brake command logged 15 % above the applied torque locks the replayed wheel in
+/// 56 % of it — and inflates the replay floor so much, the refined replay locking too, that no
+/// gap-map cell reaches its ratio.
+pub const RUNAWAY_GAP_SHARE: f64 = 0.25;
+
+/// Band name of the runaway gap ([`add_runaway_gap`]).
+pub const RUNAWAY_BAND: &str = "wheel_runaway";
+
+/// A replay that cannot follow the measured wheel is a gap of its own: when the runs'
+/// pooled runaway share exceeds [`RUNAWAY_GAP_SHARE`], a significant `omega_wheel` cell of
+/// band [`RUNAWAY_BAND`] (all frequencies), in the phase with the most runaway time, is
+/// appended to `localisation`: its `share` is the runaway share of the braking time, its
+/// `by_run` each braking run's own share, and its ratios 0 (it is not a comparison with the
+/// floor).
+fn add_runaway_gap<'a>(
+    localisation: &mut Vec<Localisation>,
+    runs: impl Iterator<Item = &'a RunSummary> + Clone,
+    nyquist_hz: f64,
+) {
+    let share = runaway_share(runs.clone());
+    if share <= RUNAWAY_GAP_SHARE {
+        return;
+    }
+    let mut by_phase: BTreeMap<&str, f64> = BTreeMap::new();
+    let mut by_run = BTreeMap::new();
+    for r in runs {
+        for (p, s) in &r.runaway_s {
+            *by_phase.entry(p.as_str()).or_default() += s;
+        }
+        if r.braking_s > 0.0 {
+            by_run.insert(
+                r.id.clone(),
+                r.runaway_s.values().sum::<f64>() / r.braking_s,
+            );
+        }
+    }
+    let phase = by_phase
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map_or("abs_low_speed", |(p, _)| p);
+    localisation.push(Localisation {
+        channel: "omega_wheel".into(),
+        band_hz: [0.0, nyquist_hz],
+        band: RUNAWAY_BAND.into(),
+        phase: phase.to_string(),
+        share,
+        ratio_to_noise: 0.0,
+        ratio_weighted: 0.0,
+        rel_to_signal: 0.0,
+        by_run,
+        significant: true,
+    });
 }
 
 #[cfg(feature = "parallel")]
@@ -1985,6 +2122,8 @@ fn which_effect(
             .cloned()
             .collect();
         add_order_gaps(&mut p.remaining, &order_cells(case, &after, opts, floors));
+        let nyquist = 0.5 / after.first().map_or(1e-3, |a| a.series.dt);
+        add_runaway_gap(&mut p.remaining, after.iter().map(|a| &a.summary), nyquist);
         let cells = gap_map
             .iter()
             .filter(|c| c.significant)
@@ -2008,6 +2147,7 @@ fn which_effect(
         p.gap_after = Gap {
             per_channel: g.per_channel,
             indexes: g.indexes,
+            runaway_share: runaway_share(after.iter().map(|a| &a.summary)),
             cells,
         };
         after_runs = after;
@@ -2126,6 +2266,7 @@ fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) 
         .iter()
         .filter(|c| {
             c.band.starts_with("order_")
+                || c.band == RUNAWAY_BAND
                 || (!reach.contains(&c.channel.as_str()) && coherence(c, &reach) >= REACH_COHERENCE)
         })
         .collect();
@@ -2137,6 +2278,11 @@ fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) 
         .map(|c| {
             if c.band.starts_with("order_") {
                 format!("{} at wheel {}", c.channel, c.band)
+            } else if c.band == RUNAWAY_BAND {
+                format!(
+                    "{} (the replayed wheel runs away from the measured one)",
+                    c.channel
+                )
             } else {
                 c.channel.clone()
             }
@@ -2218,6 +2364,11 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     let mut localisation: Vec<Localisation> =
         gap_map.iter().filter(|c| c.significant).cloned().collect();
     add_order_gaps(&mut localisation, &order_map);
+    add_runaway_gap(
+        &mut localisation,
+        analysed.iter().map(|a| &a.summary),
+        0.5 / dt,
+    );
     let status = if localisation.is_empty() {
         "none"
     } else {
@@ -2226,6 +2377,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     let gap_before = Gap {
         per_channel,
         indexes: indexes_mean,
+        runaway_share: runaway_share(analysed.iter().map(|a| &a.summary)),
         cells: vec![],
     };
     // 4. Part 2: which effect, and how far the gap shrinks with it.
@@ -2634,6 +2786,24 @@ pub fn markdown(r: &Report) -> String {
             );
         }
         s.push('\n');
+        if let Some(c) = r.localisation.iter().find(|c| c.band == RUNAWAY_BAND) {
+            let runs: Vec<String> = c
+                .by_run
+                .iter()
+                .map(|(k, v)| format!("{k} {:.0} %", 100.0 * v))
+                .collect();
+            let _ = writeln!(
+                s,
+                "**The replayed wheel runs away from the measured one** (slip departure above 0.1) \
+                 in {:.0} % of the braking time ({}; at most {:.0} % is a replay's episode near \
+                 the friction peak): the model lacks a large part of the wheel's torque balance, \
+                 and its replay floor, losing the wheel too, hides it from the cells above \
+                 (`{RUNAWAY_BAND}`, share = that fraction of the braking time).\n",
+                100.0 * c.share,
+                runs.join(", "),
+                100.0 * RUNAWAY_GAP_SHARE
+            );
+        }
     }
     if !r.order_map.is_empty() {
         let _ = writeln!(

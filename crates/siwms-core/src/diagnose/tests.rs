@@ -88,6 +88,11 @@ fn generated_case_files(
 
 /// A run CSV's text with `add` added to every value of column `col`.
 fn add_to_column(text: &str, col: &str, add: f64) -> String {
+    map_column(text, col, |x| x + add)
+}
+
+/// The CSV text with `f` applied to every numeric field of column `col`.
+fn map_column(text: &str, col: &str, f: impl Fn(f64) -> f64) -> String {
     let mut lines = text.lines();
     let header = lines.next().unwrap();
     let Some(j) = header.split(',').position(|c| c == col) else {
@@ -99,7 +104,7 @@ fn add_to_column(text: &str, col: &str, add: f64) -> String {
             .split(',')
             .enumerate()
             .map(|(i, v)| match (i == j, v.parse::<f64>()) {
-                (true, Ok(x)) => format!("{}", x + add),
+                (true, Ok(x)) => format!("{}", f(x)),
                 _ => v.to_string(),
             })
             .collect();
@@ -283,6 +288,109 @@ fn vertical_accelerometer_biases_are_sensor_offsets_not_gaps() {
             assert!(c.abs() < 0.1 * bias, "{}: {ch} offset {c} clean", run.id);
         }
     }
+}
+
+/// A brake command logged 15 % above the torque the caliper applies (a gain error, outside the
+/// library) locks the replayed wheel within each replay window and the refined replay of the
+/// floor with it, so that no gap-map cell reaches its ratio; the replay's runaway from the
+/// measured wheel is then the gap (`Gap::runaway_share`, [`RUNAWAY_GAP_SHARE`]). The same
+/// case as measured stays `none`, its replay losing the measured wheel in a few per cent of
+/// the braking time at most.
+#[test]
+fn a_replay_that_cannot_follow_the_measured_wheel_is_a_gap() {
+    let file = small_case_toml("");
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..Default::default()
+    };
+    let (clean, _) = case_from(&file);
+    let (gain, _) = generated_case_files(&file, |name, text| {
+        if name.starts_with("road_") || !name.ends_with(".csv") {
+            text.to_string()
+        } else {
+            map_column(text, "T_brake_cmd", |x| 1.15 * x)
+        }
+    });
+    let dc = diagnose(&clean, &opts).unwrap();
+    let dg = diagnose(&gain, &opts).unwrap();
+    print_report(&dg.report);
+    let share = |d: &Diagnosis| d.report.gap_before.runaway_share;
+    eprintln!(
+        "runaway share: {:.3} clean, {:.3} gain",
+        share(&dc),
+        share(&dg)
+    );
+    assert_eq!(dc.report.status, "none", "{:?}", dc.report.localisation);
+    assert!(share(&dc) < 0.05, "{}", share(&dc));
+    assert!(share(&dg) > 2.0 * RUNAWAY_GAP_SHARE, "{}", share(&dg));
+    assert_eq!(dg.report.status, "unexplained");
+    let cell = dg
+        .report
+        .localisation
+        .iter()
+        .find(|c| c.band == RUNAWAY_BAND)
+        .expect("the runaway cell");
+    assert_eq!(cell.channel, "omega_wheel");
+    assert!(cell.significant && (cell.share - share(&dg)).abs() < 1e-12);
+    // Every braking run carries it; the constant-speed run has no braking time.
+    for r in dg.report.runs.iter().filter(|r| r.braking_s > 0.0) {
+        assert!(
+            cell.by_run[&r.id] > RUNAWAY_GAP_SHARE,
+            "{}: {:?}",
+            r.id,
+            cell.by_run
+        );
+    }
+}
+
+/// The braking time and its runaway part count the samples of the brake onset and the ABS
+/// phases whose slip departure exceeds 0.1, and the gap is added only above
+/// [`RUNAWAY_GAP_SHARE`], in the phase with the most runaway time.
+#[test]
+fn the_runaway_time_counts_braking_samples_whose_slip_departs_beyond_a_tenth() {
+    let t: Vec<f64> = (0..10).map(|i| i as f64 * 0.01).collect();
+    // cruise, onset, 4 × high speed, 4 × low speed
+    let phase = [0, 1, 2, 2, 2, 2, 3, 3, 3, 3];
+    let v = [10.0; 10];
+    let w_m = [30.0; 10];
+    // Departures r_t·|Δω|/v with r_t = 0.3: 0.3 (cruise, not braking), 0, 0.09, 0.15, …
+    let w_r = [20.0, 30.0, 27.0, 25.0, 25.0, 30.0, 20.0, 20.0, 20.0, 30.0];
+    let (b, r) = replay_runaway_s(&t, &phase, &v, &w_m, &w_r, 0.3);
+    assert!((b - 0.09).abs() < 1e-12, "{b}");
+    assert!((r["abs_high_speed"] - 0.02).abs() < 1e-12, "{r:?}");
+    assert!((r["abs_low_speed"] - 0.03).abs() < 1e-12, "{r:?}");
+    assert!(!r.contains_key("cruise") && !r.contains_key("brake_onset"));
+    let summary = |runaway_s: BTreeMap<String, f64>| RunSummary {
+        id: "r".into(),
+        manoeuvre: Manoeuvre::AbsBraking,
+        n: 10,
+        dt: 0.01,
+        phase_s: BTreeMap::new(),
+        skew_s: BTreeMap::new(),
+        indexes: BTreeMap::new(),
+        compared_in_time: true,
+        gaps: vec![],
+        braking_s: b,
+        runaway_s,
+        offset: BTreeMap::new(),
+    };
+    let s = [summary(r)];
+    assert!((runaway_share(s.iter()) - 5.0 / 9.0).abs() < 1e-12);
+    let mut loc = vec![];
+    add_runaway_gap(&mut loc, s.iter(), 500.0);
+    assert_eq!(loc.len(), 1);
+    assert_eq!(
+        (loc[0].band.as_str(), loc[0].phase.as_str()),
+        (RUNAWAY_BAND, "abs_low_speed")
+    );
+    // A fifth of the braking time is not a gap.
+    let small = [summary(BTreeMap::from([(
+        "abs_low_speed".to_string(),
+        0.2 * b,
+    )]))];
+    let mut none = vec![];
+    add_runaway_gap(&mut none, small.iter(), 500.0);
+    assert!(none.is_empty());
 }
 
 /// A road known only by its ISO class is replayed flat, and the road drives every channel of
@@ -1039,6 +1147,7 @@ fn part2(effects: &[&str], remaining: &[&str]) -> Part2 {
         gap_after: Gap {
             per_channel: BTreeMap::new(),
             indexes: BTreeMap::new(),
+            runaway_share: 0.0,
             cells: vec![],
         },
         remaining: remaining.iter().map(|c| cell(c)).collect(),
