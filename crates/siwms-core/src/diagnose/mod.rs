@@ -1299,9 +1299,7 @@ pub(crate) fn analyse_run_with(
     // Indexes over the braking phases.
     let mut idx = BTreeMap::new();
     if run.manoeuvre == Manoeuvre::AbsBraking && compared {
-        let sel: Vec<usize> = (0..t.len())
-            .filter(|i| (1..=3).contains(&phase[*i]))
-            .collect();
+        let sel: Vec<usize> = (0..t.len()).filter(|i| braking_phase(phase[*i])).collect();
         if sel.len() > 10 {
             let pick = |x: &[f64]| -> Vec<f64> { sel.iter().map(|i| x[*i]).collect() };
             let col = |name: &str| sensors::output_index(name).expect("output");
@@ -1409,11 +1407,15 @@ pub(crate) fn analyse_run_with(
     })
 }
 
+/// Whether phase index `p` of [`PHASES`] is braking: the brake onset or either ABS phase.
+fn braking_phase(p: usize) -> bool {
+    (1..=3).contains(&p)
+}
+
 /// Braking time and the part of it in which a replayed wheel runs away from the measured one
-/// (s, s): over the samples of the brake onset and the two ABS phases (indexes 1–3 of
-/// [`PHASES`]) at times `t`, those whose slip departure r_t·|ω_m − ω_r|/max(|v_m|,
-/// [`crate::tire::SLIP_SPEED_FLOOR`]) exceeds 0.1, each counted with the median sample
-/// period. A model that lacks a large part of the wheel's torque balance cannot follow the
+/// (s; s by phase): over the [`braking_phase`] samples at times `t`, those whose
+/// [`replay::slip_departure`] exceeds [`replay::RUNAWAY_SLIP`] (0.1), each counted with the
+/// median sample period. A model that lacks a large part of the wheel's torque balance cannot follow the
 /// measured wheel for a replay window; a right one runs away only in rare episodes near the
 /// friction peak.
 fn replay_runaway_s(
@@ -1433,13 +1435,11 @@ fn replay_runaway_s(
         .min(omega_m.len())
         .min(omega_r.len())
     {
-        if !(1..=3).contains(&phase[i]) {
+        if !braking_phase(phase[i]) {
             continue;
         }
         n_b += 1;
-        let dep =
-            r_t * (omega_m[i] - omega_r[i]).abs() / v_m[i].abs().max(crate::tire::SLIP_SPEED_FLOOR);
-        if dep > replay::RUNAWAY_SLIP {
+        if replay::slip_departure(v_m[i], omega_m[i], omega_r[i], r_t) > replay::RUNAWAY_SLIP {
             n_r[phase[i]] += 1;
         }
     }
@@ -1467,7 +1467,7 @@ fn runaway_share<'a>(runs: impl Iterator<Item = &'a RunSummary>) -> f64 {
 /// Largest share of the braking time in which the replayed wheel may run away from the
 /// measured one (`Gap::runaway_share`) before that is itself a gap: a model that reproduces
 /// the wheel's torque balance loses the measured wheel only in rare episodes near the friction
-/// peak (at most 1.4 % of the braking time on the 50 nulls of the blind seeds 2050–2062),
+/// peak (at most 4.5 % of the braking time on 49 nulls of the blind seeds 2050–2061, part 1),
 /// while a brake command logged 15 % above the applied torque locks the replayed wheel in
 /// 56 % of it — and inflates the replay floor so much, the refined replay locking too, that no
 /// gap-map cell reaches its ratio.
@@ -1477,17 +1477,18 @@ pub const RUNAWAY_GAP_SHARE: f64 = 0.25;
 pub const RUNAWAY_BAND: &str = "wheel_runaway";
 
 /// A replay that cannot follow the measured wheel is a gap of its own: when the runs'
-/// pooled runaway share exceeds [`RUNAWAY_GAP_SHARE`], a significant `omega_wheel` cell of
+/// pooled runaway `share` ([`runaway_share`]) exceeds [`RUNAWAY_GAP_SHARE`], a significant
+/// `omega_wheel` cell of
 /// band [`RUNAWAY_BAND`] (all frequencies), in the phase with the most runaway time, is
 /// appended to `localisation`: its `share` is the runaway share of the braking time, its
 /// `by_run` each braking run's own share, and its ratios 0 (it is not a comparison with the
 /// floor).
 fn add_runaway_gap<'a>(
     localisation: &mut Vec<Localisation>,
-    runs: impl Iterator<Item = &'a RunSummary> + Clone,
+    share: f64,
+    runs: impl Iterator<Item = &'a RunSummary>,
     nyquist_hz: f64,
 ) {
-    let share = runaway_share(runs.clone());
     if share <= RUNAWAY_GAP_SHARE {
         return;
     }
@@ -2123,7 +2124,13 @@ fn which_effect(
             .collect();
         add_order_gaps(&mut p.remaining, &order_cells(case, &after, opts, floors));
         let nyquist = 0.5 / after.first().map_or(1e-3, |a| a.series.dt);
-        add_runaway_gap(&mut p.remaining, after.iter().map(|a| &a.summary), nyquist);
+        let runaway = runaway_share(after.iter().map(|a| &a.summary));
+        add_runaway_gap(
+            &mut p.remaining,
+            runaway,
+            after.iter().map(|a| &a.summary),
+            nyquist,
+        );
         let cells = gap_map
             .iter()
             .filter(|c| c.significant)
@@ -2147,7 +2154,7 @@ fn which_effect(
         p.gap_after = Gap {
             per_channel: g.per_channel,
             indexes: g.indexes,
-            runaway_share: runaway_share(after.iter().map(|a| &a.summary)),
+            runaway_share: runaway,
             cells,
         };
         after_runs = after;
@@ -2364,8 +2371,10 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     let mut localisation: Vec<Localisation> =
         gap_map.iter().filter(|c| c.significant).cloned().collect();
     add_order_gaps(&mut localisation, &order_map);
+    let runaway = runaway_share(analysed.iter().map(|a| &a.summary));
     add_runaway_gap(
         &mut localisation,
+        runaway,
         analysed.iter().map(|a| &a.summary),
         0.5 / dt,
     );
@@ -2377,7 +2386,7 @@ pub fn diagnose(case: &Case, opts: &DiagnoseOptions) -> Result<Diagnosis> {
     let gap_before = Gap {
         per_channel,
         indexes: indexes_mean,
-        runaway_share: runaway_share(analysed.iter().map(|a| &a.summary)),
+        runaway_share: runaway,
         cells: vec![],
     };
     // 4. Part 2: which effect, and how far the gap shrinks with it.

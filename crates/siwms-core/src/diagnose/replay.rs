@@ -455,9 +455,16 @@ pub(crate) fn runaway_episodes(t: &[f64], dep: &[f64]) -> Option<Vec<bool>> {
     (any && share <= RUNAWAY_MAX_SHARE).then_some(mask)
 }
 
+/// Slip departure (−) of a wheel at `omega_a` (rad/s) from one at `omega_b` on a vehicle at
+/// speed `v` (m/s), tyre radius `r_t` (m): r_t·|ω_a − ω_b|/max(|v|,
+/// [`crate::tire::SLIP_SPEED_FLOOR`]).
+pub(crate) fn slip_departure(v: f64, omega_a: f64, omega_b: f64, r_t: f64) -> f64 {
+    r_t * (omega_a - omega_b).abs() / v.abs().max(crate::tire::SLIP_SPEED_FLOOR)
+}
+
 /// The runaway episodes ([`runaway_episodes`]) of a replayed wheel `omega_a` (rad/s) against a
-/// reference wheel `omega_b` on a vehicle at speed `v` (m/s), tyre radius `r_t` (m): slip
-/// departure r_t·|ω_a − ω_b|/max(|v|, [`crate::tire::SLIP_SPEED_FLOOR`]).
+/// reference wheel `omega_b` on a vehicle at speed `v` (m/s), tyre radius `r_t` (m), by their
+/// [`slip_departure`].
 pub(crate) fn wheel_runaway(
     t: &[f64],
     v: &[f64],
@@ -468,7 +475,7 @@ pub(crate) fn wheel_runaway(
     let dep: Vec<f64> = v
         .iter()
         .zip(omega_a.iter().zip(omega_b))
-        .map(|(v, (a, b))| r_t * (a - b).abs() / v.abs().max(crate::tire::SLIP_SPEED_FLOOR))
+        .map(|(v, (a, b))| slip_departure(*v, *a, *b, r_t))
         .collect();
     runaway_episodes(t, &dep)
 }

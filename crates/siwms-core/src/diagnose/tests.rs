@@ -91,6 +91,18 @@ fn add_to_column(text: &str, col: &str, add: f64) -> String {
     map_column(text, col, |x| x + add)
 }
 
+/// The case of generator config `file` with every run CSV rewritten by `f` (case.toml and the
+/// road files as generated).
+fn with_run_csvs(file: &str, f: impl Fn(&str) -> String) -> (Case, Vec<(String, f64)>) {
+    generated_case_files(file, |name, text| {
+        if name.starts_with("road_") || !name.ends_with(".csv") {
+            text.to_string()
+        } else {
+            f(text)
+        }
+    })
+}
+
 /// The CSV text with `f` applied to every numeric field of column `col`.
 fn map_column(text: &str, col: &str, f: impl Fn(f64) -> f64) -> String {
     let mut lines = text.lines();
@@ -255,12 +267,8 @@ fn vertical_accelerometer_biases_are_sensor_offsets_not_gaps() {
         ..Default::default()
     };
     let (clean, _) = case_from(&file);
-    let (biased, _) = generated_case_files(&file, |name, text| {
-        if name.starts_with("road_") || !name.ends_with(".csv") {
-            text.to_string()
-        } else {
-            add_to_column(&add_to_column(text, "az_body", 0.1), "az_axle", 0.3)
-        }
+    let (biased, _) = with_run_csvs(&file, |text| {
+        add_to_column(&add_to_column(text, "az_body", 0.1), "az_axle", 0.3)
     });
     let az = |c: &Case| c.runs[0].col("az_body").unwrap()[0];
     assert!((az(&biased) - az(&clean) - 0.1).abs() < 1e-9);
@@ -304,13 +312,7 @@ fn a_replay_that_cannot_follow_the_measured_wheel_is_a_gap() {
         ..Default::default()
     };
     let (clean, _) = case_from(&file);
-    let (gain, _) = generated_case_files(&file, |name, text| {
-        if name.starts_with("road_") || !name.ends_with(".csv") {
-            text.to_string()
-        } else {
-            map_column(text, "T_brake_cmd", |x| 1.15 * x)
-        }
-    });
+    let (gain, _) = with_run_csvs(&file, |text| map_column(text, "T_brake_cmd", |x| 1.15 * x));
     let dc = diagnose(&clean, &opts).unwrap();
     let dg = diagnose(&gain, &opts).unwrap();
     print_report(&dg.report);
@@ -377,7 +379,7 @@ fn the_runaway_time_counts_braking_samples_whose_slip_departs_beyond_a_tenth() {
     let s = [summary(r)];
     assert!((runaway_share(s.iter()) - 5.0 / 9.0).abs() < 1e-12);
     let mut loc = vec![];
-    add_runaway_gap(&mut loc, s.iter(), 500.0);
+    add_runaway_gap(&mut loc, runaway_share(s.iter()), s.iter(), 500.0);
     assert_eq!(loc.len(), 1);
     assert_eq!(
         (loc[0].band.as_str(), loc[0].phase.as_str()),
@@ -389,7 +391,7 @@ fn the_runaway_time_counts_braking_samples_whose_slip_departs_beyond_a_tenth() {
         0.2 * b,
     )]))];
     let mut none = vec![];
-    add_runaway_gap(&mut none, small.iter(), 500.0);
+    add_runaway_gap(&mut none, runaway_share(small.iter()), small.iter(), 500.0);
     assert!(none.is_empty());
 }
 
