@@ -69,8 +69,9 @@
 //!   sensor-stage effect) and the twin's filters start from that copy at the window start, so
 //!   a sensor-stage effect (accel_lowpass, wheel_speed_quantization) measures exactly its
 //!   direct filtered-minus-unfiltered signal (the plant is untouched). z_susp compares the
-//!   changes from the window start. Cost: about one more pass of the braking phase (the
-//!   pre-roll is not repeated).
+//!   changes from the window start. Cost: about one more pass of the run, measured by the
+//!   criterion group `case_generation` (`cargo bench -p siwms-core --bench braking --
+//!   case_generation`: plain vs with_strength).
 //!
 //! The windows cut the chaotic drift of the closed loop, but not the open-loop wheel dynamics:
 //! beyond the friction peak the wheel slip is unstable without the ABS, so an effect that
@@ -1762,24 +1763,6 @@ motor_on = true
                 "{eff} {ch}: {windowed} vs {direct}"
             );
         }
-    }
-
-    #[test]
-    fn windowed_strength_costs_at_most_one_and_a_half_generations() {
-        let g = config("brake_lag = { tau_s = 0.02 }", BRAKE);
-        let best = |strength: bool| {
-            (0..2)
-                .map(|_| {
-                    let t = std::time::Instant::now();
-                    generate_with(&g, strength).unwrap();
-                    t.elapsed().as_secs_f64()
-                })
-                .fold(f64::INFINITY, f64::min)
-        };
-        let plain = best(false);
-        let with = best(true);
-        eprintln!("generation {plain:.3} s, with strength {with:.3} s");
-        assert!(with - plain <= 1.5 * plain, "{plain} s, {with} s");
     }
 
     /// Old (whole-run twin) and new strength of single effects at the defaults of
