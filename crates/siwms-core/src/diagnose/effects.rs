@@ -333,7 +333,7 @@ impl EffectId {
     pub fn screen_grid(self) -> &'static [f64] {
         match self {
             BrakeLag => &[0.0007, 0.002, 0.005, 0.012, 0.035, 0.1],
-            SuspFriction => &[10.0, 40.0, 150.0],
+            SuspFriction => &[3.0, 10.0, 40.0, 150.0],
             DamperAsymmetry => &[0.5, 2.0],
             BearingClearance => &[1e-5, 4e-5, 8e-5, 1.3e-4],
             StaticEccentricity => &[3e-4, 3e-3, 2e-2],

@@ -464,6 +464,132 @@ fn scaled_step(id: EffectId, g: f64, dd: f64, dr: f64, e0: f64) -> Option<(f64, 
     Some((pred, main))
 }
 
+/// The directions in which the calibrated nominal parameters move the whitened residual, as an
+/// orthonormal basis: the screening's linear prediction is taken in their complement, because
+/// the joint fit moves the nominal parameters with the effect. An effect that the nominal
+/// calibration partly absorbed shows only the part it did not: a 6.4 N strut friction
+/// (seed-2063 c003, 2.9× the noise) had been absorbed two-thirds by k_sus and c_sus (each
+/// ~2 % off the reality), the friction's grid replays at the calibrated parameters all made the
+/// residual worse (−55 % at 10 N), and it was never fitted; in the complement of the nominal
+/// directions it predicts 16 % at 6–9 N, the first of the shortlist.
+struct NominalDirections {
+    /// Orthonormal columns (one per resolvable nominal direction), over the flattened residual.
+    q: DMatrix<f64>,
+    /// The runs' residual layouts the columns are laid out in.
+    layouts: Vec<Layout>,
+}
+
+/// Relative step of a nominal factor for its residual direction.
+const NOMINAL_DIRECTION_STEP: f64 = 0.01;
+
+impl NominalDirections {
+    /// From replays of `model` with each nominal factor moved by [`NOMINAL_DIRECTION_STEP`];
+    /// None without nominal parameters, or when a replay fails or changes the layout.
+    fn new(fitter: &Fitter<'_>, model: &Model, r0: &[RunResid]) -> Option<Self> {
+        let n: usize = r0.iter().map(|(v, _)| v.len()).sum();
+        let k = model.factors.len();
+        if k == 0 || n <= k {
+            return None;
+        }
+        let mut j = DMatrix::<f64>::zeros(n, k);
+        for c in 0..k {
+            let mut m = model.clone();
+            m.factors[c].1 *= 1.0 + NOMINAL_DIRECTION_STEP;
+            let r = fitter.resid(&m).ok()?;
+            if r.iter().zip(r0).any(|(a, b)| a.1 != b.1) {
+                return None;
+            }
+            let mut i = 0;
+            for ((va, _), (vb, _)) in r.iter().zip(r0) {
+                for (x, y) in va.iter().zip(vb) {
+                    j[(i, c)] = x - y;
+                    i += 1;
+                }
+            }
+        }
+        Self::from_columns(j, r0.iter().map(|(_, l)| l.clone()).collect())
+    }
+
+    /// From the residual directions `j` (a column per nominal parameter); None when they are
+    /// all null. Dependent or null columns add nothing (the basis spans what they span).
+    fn from_columns(j: DMatrix<f64>, layouts: Vec<Layout>) -> Option<Self> {
+        let n = j.nrows();
+        // The left singular vectors of the non-null singular values span the directions.
+        let svd = j.svd(true, false);
+        let u = svd.u?;
+        let smax = svd.singular_values.iter().copied().fold(0.0, f64::max);
+        let keep: Vec<usize> = (0..svd.singular_values.len())
+            .filter(|c| smax > 0.0 && svd.singular_values[*c] > 1e-9 * smax)
+            .collect();
+        if keep.is_empty() {
+            return None;
+        }
+        Some(Self {
+            q: DMatrix::from_fn(n, keep.len(), |i, c| u[(i, keep[c])]),
+            layouts,
+        })
+    }
+
+    /// Whether a residual set is laid out as the basis.
+    fn same_layout(&self, x: &[RunResid]) -> bool {
+        x.len() == self.layouts.len()
+            && x.iter()
+                .zip(&self.layouts)
+                .all(|((v, l), m)| l == m && v.len() == m.iter().map(|s| s.1).sum::<usize>())
+    }
+
+    /// ‖x⊥‖² = ‖x‖² − ‖Qᵀx‖² of a residual set laid out as the basis.
+    fn perp_energy(&self, x: &[RunResid]) -> f64 {
+        let mut qx = DVector::<f64>::zeros(self.q.ncols());
+        let mut e = 0.0;
+        let mut i = 0;
+        for (v, _) in x {
+            let rows = self.q.rows(i, v.len());
+            qx += rows.tr_mul(&DVector::from_column_slice(v));
+            e += super::signal::energy(v);
+            i += v.len();
+        }
+        (e - qx.norm_squared()).max(0.0)
+    }
+
+    /// The energy drop ‖b⊥‖² − ‖a⊥‖² from `b` (the current residual) to `a` (a replay with
+    /// the effect) once the nominal parameters take their linearised best values in both: the
+    /// actual replay's score as the joint fit would start it. None when a layout differs.
+    fn adjusted_drop(&self, a: &[RunResid], b: &[RunResid]) -> Option<f64> {
+        if !self.same_layout(a) || !self.same_layout(b) {
+            return None;
+        }
+        Some(self.perp_energy(b) - self.perp_energy(a))
+    }
+
+    /// Σ d⊥² and Σ d⊥·r₀⊥ of d = a − b, r₀ = b (`a`, `b` of one layout), ⊥ the complement of
+    /// the nominal directions; None when the layouts differ from the basis', or when d lies in
+    /// the nominal directions (to 1e-12 of its energy: nothing a nominal parameter cannot do).
+    fn diff_dot(&self, a: &[RunResid], b: &[RunResid]) -> Option<(f64, f64)> {
+        let n = self.q.nrows();
+        if !self.same_layout(a) || !self.same_layout(b) {
+            return None;
+        }
+        let mut d = DVector::<f64>::zeros(n);
+        let mut r = DVector::<f64>::zeros(n);
+        let mut i = 0;
+        for ((va, _), (vb, _)) in a.iter().zip(b) {
+            for (x, y) in va.iter().zip(vb) {
+                d[i] = x - y;
+                r[i] = *y;
+                i += 1;
+            }
+        }
+        let d_perp = &d - &self.q * (self.q.transpose() * &d);
+        let dd = d_perp.norm_squared();
+        if dd <= 1e-12 * d.norm_squared() {
+            return None;
+        }
+        let r_perp = &r - &self.q * (self.q.transpose() * &r);
+        Some((dd, d_perp.dot(&r_perp)))
+    }
+}
+
 /// Phases and strength of an effect with a per-run phase from its replays at the phases 0, π/2,
 /// π and −π/2 (`quad`, each all runs) at strength `g`. A force that is linear in the effect and
 /// rotates with the phase φ makes each run's residual r_k(φ) = c_k + A_k cos φ + B_k sin φ, so
@@ -982,6 +1108,7 @@ pub(crate) fn test_effects(
         'step: while step < steps {
             let e0 = sse(&r0);
             // 1. Screening.
+            let nominal_dirs = NominalDirections::new(&fitter, &model, &r0);
             let mut screens: Vec<Screen> = Vec::new();
             for id in ids.iter().copied() {
                 if model.effects.iter().any(|e| e.id == id) {
@@ -1064,6 +1191,13 @@ pub(crate) fn test_effects(
                         best_grid = Some((score, ev.clone()));
                     }
                     keep_best(&mut best, id, &ev, score);
+                    // The same with the nominal parameters at their linearised best.
+                    if let Some(adj) = nominal_dirs
+                        .as_ref()
+                        .and_then(|q| q.adjusted_drop(&r_g, &r0))
+                    {
+                        keep_best(&mut best, id, &ev, adj / e0.max(1e-300));
+                    }
                     // The same on the effect's own channels (actual replay, then the linear
                     // prediction along d = r(g) − r0).
                     {
@@ -1083,13 +1217,18 @@ pub(crate) fn test_effects(
                     // Finite-difference sensitivity: the change d = r(g) − r0 this strength makes,
                     // scaled by the best factor α (≤ 3× the grid strength, α ≥ 0 unless the
                     // effect is signed): a grid that brackets the truth badly still finds it.
+                    // Both as it is and in the complement of the nominal directions (the joint
+                    // fit moves them with the effect).
                     {
-                        let (dd, dr) = diff_dot(&r_g, &r0, &ALL_CHANNELS);
-                        if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0) {
-                            if pred > 0.0 {
-                                let mut start = ev.clone();
-                                start.values[0] = main;
-                                keep_best(&mut best, id, &start, pred);
+                        let plain = Some(diff_dot(&r_g, &r0, &ALL_CHANNELS));
+                        let perp = nominal_dirs.as_ref().and_then(|q| q.diff_dot(&r_g, &r0));
+                        for (dd, dr) in [plain, perp].into_iter().flatten() {
+                            if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0) {
+                                if pred > 0.0 {
+                                    let mut start = ev.clone();
+                                    start.values[0] = main;
+                                    keep_best(&mut best, id, &start, pred);
+                                }
                             }
                         }
                     }
@@ -1109,6 +1248,26 @@ pub(crate) fn test_effects(
                         best_own = Some((actual_own, ev.clone()));
                     }
                     keep_best(&mut best, id, &ev, (e0 - sse(&r_g)) / e0.max(1e-300));
+                    if let Some(adj) = nominal_dirs
+                        .as_ref()
+                        .and_then(|q| q.adjusted_drop(&r_g, &r0))
+                    {
+                        keep_best(&mut best, id, &ev, adj / e0.max(1e-300));
+                    }
+                    // The linear prediction along the way from the null to the shape point
+                    // (plain and in the complement of the nominal directions), for the ranking
+                    // only: the start stays the shape point, which a scaled step would not keep
+                    // in its shape. A shape point past the truth (the damper's 1.25 beyond a
+                    // 1.2) replays worse than its direction predicts.
+                    let plain = Some(diff_dot(&r_g, &r0, &ALL_CHANNELS));
+                    let perp = nominal_dirs.as_ref().and_then(|q| q.diff_dot(&r_g, &r0));
+                    for (dd, dr) in [plain, perp].into_iter().flatten() {
+                        if dd > 0.0 && dr < 0.0 {
+                            let alpha = (-dr / dd).min(3.0);
+                            let pred = -(2.0 * alpha * dr + alpha * alpha * dd) / e0.max(1e-300);
+                            keep_best(&mut best, id, &ev, pred);
+                        }
+                    }
                 }
                 if let Some(mut b) = best {
                     if let Some((sc, ev)) = best_own {
@@ -3004,6 +3163,62 @@ mod tests {
         assert!((a[0] - 0.8).abs() < 0.03, "{a:?}");
         assert!(a[1..].iter().all(|c| c.abs() < 0.05), "{a:?}");
         assert!((s - 1.0).abs() < 0.03, "{s}");
+    }
+
+    #[test]
+    fn the_screening_step_in_the_complement_of_the_nominal_directions() {
+        // Two runs, 3 + 2 samples; one nominal direction n = (1, 1, 0, 0, 0).
+        let lay0 = vec![(0, 3)];
+        let lay1 = vec![(1, 2)];
+        let j = DMatrix::from_column_slice(5, 1, &[1.0, 1.0, 0.0, 0.0, 0.0]);
+        let q = NominalDirections::from_columns(j, vec![lay0.clone(), lay1.clone()]).unwrap();
+        // r0 at the nominal optimum (orthogonal to n); the effect's change d = 3n + e, where
+        // e = (1, −1, 0, 2, 0)/… is what no nominal parameter can do.
+        let r0 = vec![
+            (vec![1.0, -1.0, 0.5], lay0.clone()),
+            (vec![1.0, 0.0], lay1.clone()),
+        ];
+        let e = [1.0, -1.0, 0.0, 2.0, 0.0];
+        let d: Vec<f64> = (0..5)
+            .map(|i| 3.0 * [1.0, 1.0, 0.0, 0.0, 0.0][i] + e[i])
+            .collect();
+        let flat0: Vec<f64> = r0.iter().flat_map(|x| x.0.clone()).collect();
+        let a_flat: Vec<f64> = flat0.iter().zip(&d).map(|(r, d)| r + d).collect();
+        let a = vec![
+            (a_flat[..3].to_vec(), lay0.clone()),
+            (a_flat[3..].to_vec(), lay1.clone()),
+        ];
+        let (dd, dr) = q.diff_dot(&a, &r0).unwrap();
+        let ee: f64 = e.iter().map(|x| x * x).sum();
+        let er: f64 = e.iter().zip(&flat0).map(|(x, y)| x * y).sum();
+        assert!((dd - ee).abs() < 1e-12 * ee, "{dd} {ee}");
+        assert!((dr - er).abs() < 1e-12, "{dr} {er}");
+        // Plain, the nominal part 3n dominates d and hides the alignment of e with r0.
+        let (dd_plain, dr_plain) = diff_dot(&a, &r0, &ALL_CHANNELS);
+        assert!(dd_plain > 2.0 * dd && (dr_plain - dr).abs() < 1e-12);
+        // A change the nominal parameter makes alone has no complement.
+        let b_flat: Vec<f64> = flat0
+            .iter()
+            .zip([1.0, 1.0, 0.0, 0.0, 0.0])
+            .map(|(r, n)| r + 0.5 * n)
+            .collect();
+        let b = vec![
+            (b_flat[..3].to_vec(), lay0.clone()),
+            (b_flat[3..].to_vec(), lay1),
+        ];
+        assert!(q.diff_dot(&b, &r0).is_none());
+        // ... and drops nothing once the nominal parameter is re-fitted.
+        assert!(q.adjusted_drop(&b, &r0).unwrap().abs() < 1e-12);
+        // The actual replay `a` with the nominal parameter at its linearised best: the drop is
+        // ‖r0⊥‖² − ‖(r0 + d)⊥‖² = −2 e·r0 − ‖e‖² (r0 ⟂ n), whatever the nominal part 3n.
+        let adj = q.adjusted_drop(&a, &r0).unwrap();
+        assert!((adj - (-2.0 * er - ee)).abs() < 1e-12, "{adj}");
+        // Another layout is refused.
+        let c = vec![(a_flat.clone(), lay0)];
+        assert!(q.diff_dot(&c, &r0).is_none());
+        assert!(q.adjusted_drop(&c, &r0).is_none());
+        // Null directions give no basis.
+        assert!(NominalDirections::from_columns(DMatrix::zeros(5, 2), vec![]).is_none());
     }
 
     #[test]
