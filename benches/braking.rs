@@ -193,40 +193,23 @@ fn duration(c: &mut Criterion) {
     g.finish();
 }
 
-/// Cost of the isolated-signal strength of a generated case (`diagnose::truth`): the same
-/// abs_braking case (a 20 km/h ISO-B stop with the motor on and a 20 ms brake lag) generated
-/// without and with its windowed, input-matched effect-free twin. The module claims about one
-/// more pass of the run; the ratio of the two is the measure.
+/// Cost of the isolated-signal strength of a generated case (`diagnose::truth`): the smoke
+/// test's case (params/diagnose/null_small.toml: two ISO-B stops and a class-C cruise) with a
+/// 20 ms brake lag, generated without and with its effect-free twins (windowed on the stops,
+/// whole-run on the cruise). The module claims about one more pass of the runs; the ratio of
+/// the two is the measure.
 fn case_generation(c: &mut Criterion) {
     use siwms_core::diagnose::truth::{generate_with, GenConfig};
-    let text = r#"
-name = "bench"
-seed = 5
-truth_dt = 1e-5
-truth_n_tr = 20.0
-sample_rate_hz = 500.0
-t_cruise = 0.1
-
-[sensors]
-v_vehicle = { noise_rms = 0.01 }
-omega_wheel = { noise_rms = 0.03 }
-az_body = { noise_rms = 0.02, bandwidth_hz = 200.0 }
-ax_body = { noise_rms = 0.02, bandwidth_hz = 200.0 }
-Fz_tire = { noise_rms = 10.0 }
-z_susp = { noise_rms = 1e-4 }
-az_axle = { noise_rms = 0.1, bandwidth_hz = 400.0 }
-
-[effects]
-brake_lag = { tau_s = 0.02 }
-
-[[run]]
-id = "b20_B_motor"
-v0_kmh = 20.0
-road_class = "B"
-road_seed = 3
-motor_on = true
-"#;
-    let gen = GenConfig::from_toml_str(text).unwrap();
+    let text = include_str!("../params/diagnose/null_small.toml").replacen(
+        "[effects]\n",
+        "[effects]\nbrake_lag = { tau_s = 0.02 }\n",
+        1,
+    );
+    assert!(
+        text.contains("brake_lag"),
+        "null_small.toml lost its [effects] table"
+    );
+    let gen = GenConfig::from_toml_str(&text).unwrap();
     let mut g = c.benchmark_group("case_generation");
     g.sample_size(10);
     for (name, strength) in [("plain", false), ("with_strength", true)] {

@@ -447,16 +447,25 @@ fn diff_dot(a: &[RunResid], b: &[RunResid], chs: &[usize]) -> (f64, f64) {
 /// Every output channel ([`super::sensors::OUTPUTS`] indexes).
 const ALL_CHANNELS: [usize; 7] = [0, 1, 2, 3, 4, 5, 6];
 
+/// The best factor α ∈ [`lo`, 3] along d (`dd` = ‖d‖², `dr` = d·r₀) and the energy drop
+/// −(2α·dr + α²·dd) it predicts, as a fraction of `e0`. None when d = 0.
+fn linear_drop(dd: f64, dr: f64, lo: f64, e0: f64) -> Option<(f64, f64)> {
+    if dd <= 0.0 {
+        return None;
+    }
+    let alpha = (-dr / dd).clamp(lo, 3.0);
+    Some((
+        alpha,
+        -(2.0 * alpha * dr + alpha * alpha * dd) / e0.max(1e-300),
+    ))
+}
+
 /// The screening's linear prediction along d = r(g) − r₀ (`dd` = ‖d‖², `dr` = d·r₀): the
 /// best factor α (|α| ≤ 3, α ≥ 0 unless the effect is signed), the energy drop it predicts as
 /// a fraction of `e0`, and the main parameter at strength α·g. None when d = 0.
 fn scaled_step(id: EffectId, g: f64, dd: f64, dr: f64, e0: f64) -> Option<(f64, f64)> {
-    if dd <= 0.0 {
-        return None;
-    }
     let lo = if id.signed() { -3.0 } else { 0.0 };
-    let alpha = (-dr / dd).clamp(lo, 3.0);
-    let pred = -(2.0 * alpha * dr + alpha * alpha * dd) / e0.max(1e-300);
+    let (alpha, pred) = linear_drop(dd, dr, lo, e0)?;
     let spec = id.params()[0];
     let main = id
         .from_strength(alpha * id.strength_of(g))
@@ -1109,6 +1118,19 @@ pub(crate) fn test_effects(
             let e0 = sse(&r0);
             // 1. Screening.
             let nominal_dirs = NominalDirections::new(&fitter, &model, &r0);
+            // A replay's energy drop with the nominal parameters at their linearised best, and
+            // its change d = r − r₀ as (‖d‖², d·r₀), plain and in the complement of the
+            // nominal directions (the joint fit moves them with the effect).
+            let adjusted_drop = |r: &[RunResid]| {
+                let q = nominal_dirs.as_ref()?;
+                Some(q.adjusted_drop(r, &r0)? / e0.max(1e-300))
+            };
+            let directions = |r: &[RunResid]| {
+                let perp = nominal_dirs.as_ref().and_then(|q| q.diff_dot(r, &r0));
+                [Some(diff_dot(r, &r0, &ALL_CHANNELS)), perp]
+                    .into_iter()
+                    .flatten()
+            };
             let mut screens: Vec<Screen> = Vec::new();
             for id in ids.iter().copied() {
                 if model.effects.iter().any(|e| e.id == id) {
@@ -1192,11 +1214,8 @@ pub(crate) fn test_effects(
                     }
                     keep_best(&mut best, id, &ev, score);
                     // The same with the nominal parameters at their linearised best.
-                    if let Some(adj) = nominal_dirs
-                        .as_ref()
-                        .and_then(|q| q.adjusted_drop(&r_g, &r0))
-                    {
-                        keep_best(&mut best, id, &ev, adj / e0.max(1e-300));
+                    if let Some(adj) = adjusted_drop(&r_g) {
+                        keep_best(&mut best, id, &ev, adj);
                     }
                     // The same on the effect's own channels (actual replay, then the linear
                     // prediction along d = r(g) − r0).
@@ -1219,16 +1238,12 @@ pub(crate) fn test_effects(
                     // effect is signed): a grid that brackets the truth badly still finds it.
                     // Both as it is and in the complement of the nominal directions (the joint
                     // fit moves them with the effect).
-                    {
-                        let plain = Some(diff_dot(&r_g, &r0, &ALL_CHANNELS));
-                        let perp = nominal_dirs.as_ref().and_then(|q| q.diff_dot(&r_g, &r0));
-                        for (dd, dr) in [plain, perp].into_iter().flatten() {
-                            if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0) {
-                                if pred > 0.0 {
-                                    let mut start = ev.clone();
-                                    start.values[0] = main;
-                                    keep_best(&mut best, id, &start, pred);
-                                }
+                    for (dd, dr) in directions(&r_g) {
+                        if let Some((pred, main)) = scaled_step(id, g, dd, dr, e0) {
+                            if pred > 0.0 {
+                                let mut start = ev.clone();
+                                start.values[0] = main;
+                                keep_best(&mut best, id, &start, pred);
                             }
                         }
                     }
@@ -1248,24 +1263,19 @@ pub(crate) fn test_effects(
                         best_own = Some((actual_own, ev.clone()));
                     }
                     keep_best(&mut best, id, &ev, (e0 - sse(&r_g)) / e0.max(1e-300));
-                    if let Some(adj) = nominal_dirs
-                        .as_ref()
-                        .and_then(|q| q.adjusted_drop(&r_g, &r0))
-                    {
-                        keep_best(&mut best, id, &ev, adj / e0.max(1e-300));
+                    if let Some(adj) = adjusted_drop(&r_g) {
+                        keep_best(&mut best, id, &ev, adj);
                     }
                     // The linear prediction along the way from the null to the shape point
-                    // (plain and in the complement of the nominal directions), for the ranking
-                    // only: the start stays the shape point, which a scaled step would not keep
-                    // in its shape. A shape point past the truth (the damper's 1.25 beyond a
-                    // 1.2) replays worse than its direction predicts.
-                    let plain = Some(diff_dot(&r_g, &r0, &ALL_CHANNELS));
-                    let perp = nominal_dirs.as_ref().and_then(|q| q.diff_dot(&r_g, &r0));
-                    for (dd, dr) in [plain, perp].into_iter().flatten() {
-                        if dd > 0.0 && dr < 0.0 {
-                            let alpha = (-dr / dd).min(3.0);
-                            let pred = -(2.0 * alpha * dr + alpha * alpha * dd) / e0.max(1e-300);
-                            keep_best(&mut best, id, &ev, pred);
+                    // (α ≥ 0), for the ranking only: the start stays the shape point, which a
+                    // scaled step would not keep in its shape. A shape point past the truth
+                    // (the damper's 1.25 beyond a 1.2) replays worse than its direction
+                    // predicts.
+                    for (dd, dr) in directions(&r_g) {
+                        if let Some((_, pred)) = linear_drop(dd, dr, 0.0, e0) {
+                            if pred > 0.0 {
+                                keep_best(&mut best, id, &ev, pred);
+                            }
                         }
                     }
                 }
