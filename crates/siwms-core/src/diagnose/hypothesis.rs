@@ -2752,19 +2752,44 @@ const GRID_STIFFNESS_RATIO: [f64; 12] = [
 /// Phases of the grid (per run, rad of the four-stroke cycle).
 const GRID_PHASES: usize = 16;
 
+/// Phase subdivision of the refined grid: [`GRID_PHASES`] × this many phases (every third of
+/// them a coarse one) at the strengths around the coarse best.
+const GRID_PHASE_REFINE: usize = 3;
+
+/// New strengths of the refined grid between the coarse best and each of its neighbours
+/// (geometric).
+const GRID_STRENGTH_REFINE: usize = 2;
+
+/// The phase `j` of a grid of `n` phases: cell centres of the cycle, (−π, π).
+fn grid_phase(j: usize, n: usize) -> f64 {
+    -core::f64::consts::PI + (j as f64 + 0.5) * core::f64::consts::TAU / n as f64
+}
+
 /// A rugged effect on a grid: strength × per-run phase, replayed on the runs it acts on
-/// (strength 0 is the current model).
+/// (strength 0 is the current model). The coarse grid (the first `n_coarse` strengths at every
+/// [`GRID_PHASE_REFINE`]-th phase) is refined around the strengths a selection picks from it:
+/// new strengths between such a coarse best and its coarse neighbours, every phase at them.
+/// A selection (on all rows, or on a fold's training rows) picks its coarse best first and
+/// then the best of the coarse grid and the refinement around that best, so a fold never
+/// chooses among points placed by another fold's choice.
 struct PhaseGrid {
     id: EffectId,
     strengths: Vec<f64>,
     phases: Vec<f64>,
     /// Runs the effect acts on.
     active: Vec<usize>,
-    /// `resid[a][s][p]`: run `active[a]` at strength `s` and phase `p` (None: the replay
-    /// failed).
+    /// `resid[a][s][p]`: run `active[a]` at strength `s` and phase `p` (None: not replayed,
+    /// or the replay failed).
     resid: Vec<Vec<Vec<Option<RunResid>>>>,
     /// Block parity of each row of each active run.
     parity: Vec<Vec<u8>>,
+    /// Strengths of the coarse grid (the first ones of `strengths`, zero included).
+    n_coarse: usize,
+    /// Phase stride of the coarse grid: its phases are those with index ≡ stride/2
+    /// (mod stride).
+    stride: usize,
+    /// Refinements: (coarse strength index, its refined strength indexes, itself included).
+    fine: Vec<(usize, Vec<usize>)>,
 }
 
 impl PhaseGrid {
@@ -2811,29 +2836,9 @@ impl PhaseGrid {
                 .iter()
                 .map(|r| (r * k_bear / t_rms).clamp(spec.lo, spec.hi)),
         );
-        let phases: Vec<f64> = (0..GRID_PHASES)
-            .map(|i| {
-                -core::f64::consts::PI
-                    + (i as f64 + 0.5) * core::f64::consts::TAU / GRID_PHASES as f64
-            })
-            .collect();
-        let n_runs = case.runs.len();
-        let (ns, np) = (strengths.len(), phases.len());
-        let jobs: Vec<(usize, usize, usize)> = (0..active.len())
-            .flat_map(|a| (1..ns).flat_map(move |s| (0..np).map(move |p| (a, s, p))))
-            .collect();
-        let out = par_runs(jobs.len(), |i| {
-            let (a, s, p) = jobs[i];
-            let mut m = model.clone();
-            m.effects.push(EffectValue {
-                id,
-                values: vec![strengths[s]],
-                per_run: vec![vec![phases[p]]; n_runs],
-            });
-            Ok(fitter.run_resid(active[a], &m).ok())
-        })
-        .ok()?;
-        let mut resid: Vec<Vec<Vec<Option<RunResid>>>> = active
+        let np = GRID_PHASES * GRID_PHASE_REFINE;
+        let ns = strengths.len();
+        let resid: Vec<Vec<Vec<Option<RunResid>>>> = active
             .iter()
             .map(|k| {
                 let mut v = vec![vec![Some(r0[*k].clone()); np]];
@@ -2841,21 +2846,134 @@ impl PhaseGrid {
                 v
             })
             .collect();
-        for ((a, s, p), r) in jobs.into_iter().zip(out) {
-            resid[a][s][p] = r;
-        }
         let parity = active
             .iter()
             .map(|k| block_parity(case.runs[*k].t(), &r0[*k].1))
             .collect();
-        Some(Self {
+        let mut g = Self {
             id,
             strengths,
-            phases,
+            phases: (0..np).map(|j| grid_phase(j, np)).collect(),
             active,
             resid,
             parity,
+            n_coarse: ns,
+            stride: GRID_PHASE_REFINE,
+            fine: Vec::new(),
+        };
+        let jobs: Vec<(usize, usize, usize)> = (0..g.active.len())
+            .flat_map(|a| (1..ns).flat_map(move |s| (0..np).map(move |p| (a, s, p))))
+            .filter(|(_, _, p)| g.coarse_phase(*p))
+            .collect();
+        g.replay(fitter, model, case.runs.len(), jobs)?;
+        // Refinement: the strength valley next to the rotor–bearing resonance is narrower than
+        // the coarse steps (×1.5–1.9) and the phase optimum sharper than 22.5° (seed-2065
+        // c008: between two coarse phases the az_axle residual went from 49 % removed to 24 %
+        // added). Around every coarse best a selection can pick: on all rows, and on each
+        // fold's training rows.
+        let mut centres = vec![g.coarse_best(&(0..g.active.len()).collect::<Vec<_>>(), None)];
+        for a in 0..g.active.len() {
+            for keep in [0u8, 1] {
+                let (runs, rows) = g.training(a, keep);
+                centres.push(g.coarse_best(&runs, rows));
+            }
+        }
+        centres.sort_unstable();
+        centres.dedup();
+        for c in centres.into_iter().filter(|c| *c > 0) {
+            g.refine(fitter, model, case.runs.len(), c)?;
+        }
+        Some(g)
+    }
+
+    /// Whether phase index `p` belongs to the coarse grid.
+    fn coarse_phase(&self, p: usize) -> bool {
+        p % self.stride == self.stride / 2
+    }
+
+    /// Adds the refinement around coarse strength `c`: [`GRID_STRENGTH_REFINE`] geometric
+    /// steps towards each coarse neighbour (mirrored at the ends of the grid), every phase at
+    /// them and at `c`.
+    fn refine(
+        &mut self,
+        fitter: &Fitter<'_>,
+        model: &Model,
+        n_runs: usize,
+        c: usize,
+    ) -> Option<()> {
+        let nc = self.n_coarse;
+        let v = self.strengths[c];
+        let up = self.strengths.get(c + 1).filter(|_| c + 1 < nc).copied();
+        let down = (c > 1).then(|| self.strengths[c - 1]);
+        let (below, above) = match (down, up) {
+            (Some(d), Some(u)) => (d, u),
+            (None, Some(u)) => (v * v / u, u),
+            (Some(d), None) => (d, v * v / d),
+            (None, None) => return Some(()),
+        };
+        let spec = self.id.params()[0];
+        let np = self.phases.len();
+        let mut set = vec![c];
+        for end in [below, above] {
+            for q in 1..=GRID_STRENGTH_REFINE {
+                let f = q as f64 / (GRID_STRENGTH_REFINE + 1) as f64;
+                let x = (v * (end / v).powf(f)).clamp(spec.lo, spec.hi);
+                let s = match self
+                    .strengths
+                    .iter()
+                    .position(|y| (x / y - 1.0).abs() < 1e-9)
+                {
+                    Some(s) => s,
+                    None => {
+                        self.strengths.push(x);
+                        for row in self.resid.iter_mut() {
+                            row.push(vec![None; np]);
+                        }
+                        self.strengths.len() - 1
+                    }
+                };
+                if !set.contains(&s) {
+                    set.push(s);
+                }
+            }
+        }
+        let jobs: Vec<(usize, usize, usize)> = (0..self.active.len())
+            .flat_map(|a| {
+                set.iter()
+                    .flat_map(move |s| (0..np).map(move |p| (a, *s, p)))
+            })
+            .filter(|(a, s, p)| {
+                self.resid[*a][*s][*p].is_none() && (*s >= nc || !self.coarse_phase(*p))
+            })
+            .collect();
+        self.fine.push((c, set));
+        self.replay(fitter, model, n_runs, jobs)
+    }
+
+    /// Replays the grid points `jobs` (active run, strength, phase) and stores them (None
+    /// where the replay failed, which [`PhaseGrid::sse`] scores as infinite).
+    fn replay(
+        &mut self,
+        fitter: &Fitter<'_>,
+        model: &Model,
+        n_runs: usize,
+        jobs: Vec<(usize, usize, usize)>,
+    ) -> Option<()> {
+        let out = par_runs(jobs.len(), |i| {
+            let (a, s, p) = jobs[i];
+            let mut m = model.clone();
+            m.effects.push(EffectValue {
+                id: self.id,
+                values: vec![self.strengths[s]],
+                per_run: vec![vec![self.phases[p]]; n_runs],
+            });
+            Ok(fitter.run_resid(self.active[a], &m).ok())
         })
+        .ok()?;
+        for ((a, s, p), r) in jobs.into_iter().zip(out) {
+            self.resid[a][s][p] = r;
+        }
+        Some(())
     }
 
     /// Squared error of grid point (a, s, p) on the rows of block parity `keep` (all: None).
@@ -2871,21 +2989,42 @@ impl PhaseGrid {
         }
     }
 
-    /// The best phase of active run `a` at strength `s` on the rows `keep`, and its error.
-    fn best_phase(&self, a: usize, s: usize, keep: Option<u8>) -> (usize, f64) {
+    /// The points a selection may use: the coarse grid, and with `centre` the refinement
+    /// around that coarse strength (its strengths at every phase).
+    fn usable(&self, s: usize, p: usize, centre: Option<usize>) -> bool {
+        (s < self.n_coarse && self.coarse_phase(p))
+            || centre.is_some_and(|c| {
+                self.fine
+                    .iter()
+                    .any(|(fc, set)| *fc == c && set.contains(&s))
+            })
+    }
+
+    /// The best usable phase of active run `a` at strength `s` on the rows `keep`, and its
+    /// error.
+    fn best_phase(
+        &self,
+        a: usize,
+        s: usize,
+        keep: Option<u8>,
+        centre: Option<usize>,
+    ) -> (usize, f64) {
         (0..self.phases.len())
+            .filter(|p| self.usable(s, *p, centre))
             .map(|p| (p, self.sse(a, s, p, keep)))
             .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b })
     }
 
-    /// The best strength on the active runs `runs` (rows `keep` of each), phases free per run.
-    fn best_strength(&self, runs: &[usize], keep: Option<u8>) -> usize {
+    /// The best usable strength on the active runs `runs` (rows `keep` of each), phases free
+    /// per run.
+    fn best_strength(&self, runs: &[usize], keep: Option<u8>, centre: Option<usize>) -> usize {
         (0..self.strengths.len())
+            .filter(|s| *s < self.n_coarse || centre.is_some())
             .map(|s| {
                 (
                     s,
                     runs.iter()
-                        .map(|a| self.best_phase(*a, s, keep).1)
+                        .map(|a| self.best_phase(*a, s, keep, centre).1)
                         .sum::<f64>(),
                 )
             })
@@ -2893,13 +3032,37 @@ impl PhaseGrid {
             .0
     }
 
+    /// The best coarse strength on `runs` (rows `keep`).
+    fn coarse_best(&self, runs: &[usize], keep: Option<u8>) -> usize {
+        self.best_strength(runs, keep, None)
+    }
+
+    /// A selection on `runs` (rows `keep`): the coarse best, then the best of the coarse grid
+    /// and its refinement. Returns (strength, centre).
+    fn select(&self, runs: &[usize], keep: Option<u8>) -> (usize, Option<usize>) {
+        let c = self.coarse_best(runs, keep);
+        let centre = self.fine.iter().any(|(fc, _)| *fc == c).then_some(c);
+        (self.best_strength(runs, keep, centre), centre)
+    }
+
+    /// The training data of the fold that holds out the blocks of parity `keep` of active run
+    /// `a`: the other active runs on all rows (two or more active runs), or run `a`'s other
+    /// blocks (one).
+    fn training(&self, a: usize, keep: u8) -> (Vec<usize>, Option<u8>) {
+        if self.active.len() >= 2 {
+            ((0..self.active.len()).filter(|b| *b != a).collect(), None)
+        } else {
+            (vec![a], Some(1 - keep))
+        }
+    }
+
     /// The effect at the best grid point on all rows.
     fn best_value(&self, n_runs: usize) -> EffectValue {
         let all: Vec<usize> = (0..self.active.len()).collect();
-        let s = self.best_strength(&all, None);
+        let (s, centre) = self.select(&all, None);
         let mut per_run = vec![vec![0.0]; n_runs];
         for (a, k) in self.active.iter().enumerate() {
-            per_run[*k] = vec![self.phases[self.best_phase(a, s, None).0]];
+            per_run[*k] = vec![self.phases[self.best_phase(a, s, None, centre).0]];
         }
         EffectValue {
             id: self.id,
@@ -2932,13 +3095,9 @@ impl PhaseGrid {
         for (a, k) in self.active.iter().enumerate() {
             for keep in [0u8, 1] {
                 let other = Some(1 - keep);
-                let s = if self.active.len() >= 2 {
-                    let rest: Vec<usize> = (0..self.active.len()).filter(|b| *b != a).collect();
-                    self.best_strength(&rest, None)
-                } else {
-                    self.best_strength(&[a], other)
-                };
-                let (p, _) = self.best_phase(a, s, other);
+                let (runs, rows) = self.training(a, keep);
+                let (s, centre) = self.select(&runs, rows);
+                let (p, _) = self.best_phase(a, s, other, centre);
                 let Some(after) = &self.resid[a][s][p] else {
                     continue;
                 };
@@ -2980,6 +3139,9 @@ mod grid_tests {
             active: vec![0],
             resid,
             parity: vec![vec![0, 0, 1, 1, 0, 0, 1, 1]],
+            n_coarse: 2,
+            stride: 1,
+            fine: Vec::new(),
         };
         (g, vec![r0])
     }
@@ -3040,6 +3202,57 @@ mod grid_tests {
         assert_eq!(near.shrink(), None);
         // No channel with a known floor: nothing to compare with.
         assert_eq!(lo.above_noise(&[1], &w), None);
+    }
+
+    #[test]
+    fn a_selection_uses_only_the_refinement_around_its_own_coarse_best() {
+        // Coarse strengths 0, 1, 2 at phases 1 and 3 (stride 2); strength 3 refines around 2
+        // and fits every row exactly at phase 0. Strength 1 fits the parity-1 blocks, 2 the
+        // parity-0 blocks (better), so a fold trained on parity 1 picks 1, whose neighbourhood
+        // was not refined, and never the exact point placed around 2.
+        let parity = vec![0u8, 0, 1, 1, 0, 0, 1, 1];
+        let layout: Layout = vec![(6, 8)];
+        let by_parity = |p0: f64, p1: f64| -> Option<RunResid> {
+            Some((
+                parity
+                    .iter()
+                    .map(|q| if *q == 0 { p0 } else { p1 })
+                    .collect(),
+                layout.clone(),
+            ))
+        };
+        let mut rows: Vec<Vec<Option<RunResid>>> = vec![vec![by_parity(1.0, 1.0); 4]];
+        rows.push(vec![None, by_parity(1.0, 0.2), None, by_parity(1.0, 0.2)]);
+        rows.push(vec![None, by_parity(0.1, 1.0), None, by_parity(0.1, 1.0)]);
+        rows.push(vec![
+            by_parity(0.0, 0.0),
+            by_parity(1.0, 1.0),
+            by_parity(1.0, 1.0),
+            by_parity(1.0, 1.0),
+        ]);
+        let g = PhaseGrid {
+            id: EffectId::Uemf,
+            strengths: vec![0.0, 1e4, 2e4, 1.5e4],
+            phases: vec![0.0, 1.0, 2.0, 3.0],
+            active: vec![0],
+            resid: vec![rows],
+            parity: vec![parity.clone()],
+            n_coarse: 3,
+            stride: 2,
+            fine: vec![(2, vec![2, 3])],
+        };
+        assert!(g.usable(1, 3, None) && !g.usable(1, 0, None) && !g.usable(3, 0, None));
+        assert!(g.usable(3, 0, Some(2)) && !g.usable(3, 0, Some(1)));
+        assert_eq!(g.select(&[0], Some(1)), (1, None));
+        assert_eq!(g.select(&[0], Some(0)), (3, Some(2)));
+        let v = g.best_value(1);
+        assert_eq!((v.values[0], v.per_run[0][0]), (1.5e4, 0.0));
+        // The fold trained on parity 1 scores strength 1 on the parity-0 blocks (nothing
+        // removed); the other scores the exact point on the parity-1 blocks.
+        let r0 = vec![(vec![1.0; 8], layout.clone())];
+        let lo = g.cv(None, &r0, &[6], &|_, _, _| None);
+        assert_eq!((lo.folds_active, lo.folds_robust[0]), (2, 1));
+        assert!((lo.shrink_own() - 0.5).abs() < 1e-12, "{}", lo.shrink_own());
     }
 
     #[test]
