@@ -2135,10 +2135,7 @@ fn which_effect(
             .iter()
             .filter(|c| c.significant)
             .map(|c| {
-                let a = g
-                    .gap_map
-                    .iter()
-                    .find(|x| x.channel == c.channel && x.band == c.band && x.phase == c.phase);
+                let a = g.gap_map.iter().find(|x| same_cell(x, c));
                 CellShrink {
                     channel: c.channel.clone(),
                     band: c.band.clone(),
@@ -2165,7 +2162,9 @@ fn which_effect(
             .map(|r| cell_coherence(&after_runs, &c.channel, r, c.band_hz, &c.phase))
             .fold(0.0, f64::max)
     };
-    if sensor_reach_check(&mut p, coherence) {
+    // Whether a cell was already significant in the nominal model's gap map.
+    let in_null = |c: &Localisation| gap_map.iter().any(|x| x.significant && same_cell(x, c));
+    if sensor_reach_check(&mut p, coherence, in_null) {
         // Nothing accepted after all: the gap is the nominal one.
         (p.gap_after, p.remaining) = before;
     }
@@ -2251,8 +2250,20 @@ const REACH_COHERENCE: f64 = 0.5;
 /// ripple, out of the library, was named wheel_speed_quantization both times, with the
 /// ripple's ax_body gap left untouched; seed-2059 c005: the same, with the ripple left at
 /// order 2 of ω itself.) Returns whether it withdrew them.
+///
+/// A coherent gap in another channel counts only where the nominal model had it too
+/// (`in_null`: the cell was significant in the gap map before any effect). One that the joint
+/// fit made, trading the other sensor's fit for its own with the nominal parameters, is no
+/// plant force the sensor effect leaves: it is reported in `confounded_with` and the effect
+/// stays. (Seed-2065 c014: a 24-tooth tone ring, 31× the ω noise and nothing in ax_body;
+/// ax_body, clean in the nominal gap map, was left by the joint fit at 8× the noise in the
+/// wheel-hop band of the fast ABS phase, coherent with ω, and the tone ring was withdrawn.)
 #[cfg(feature = "calibrate")]
-fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) -> f64) -> bool {
+fn sensor_reach_check(
+    p: &mut Part2,
+    coherence: impl Fn(&Localisation, &[&str]) -> f64,
+    in_null: impl Fn(&Localisation) -> bool,
+) -> bool {
     let ids: Vec<effects::EffectId> = p
         .effects
         .iter()
@@ -2268,16 +2279,38 @@ fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) 
     // Outside the reach, and coherent with a reached channel's residual in the same band and
     // phase (the same plant phenomenon seen by two sensors; an unrelated model-form gap
     // elsewhere, e.g. a second, missed effect, does not withdraw the sensor effect).
+    let coherent = |c: &Localisation| {
+        !reach.contains(&c.channel.as_str()) && coherence(c, &reach) >= REACH_COHERENCE
+    };
+    let mut made: Vec<String> = Vec::new();
     let outside: Vec<&Localisation> = p
         .remaining
         .iter()
         .filter(|c| {
-            c.band.starts_with("order_")
-                || c.band == RUNAWAY_BAND
-                || (!reach.contains(&c.channel.as_str()) && coherence(c, &reach) >= REACH_COHERENCE)
+            if c.band.starts_with("order_") || c.band == RUNAWAY_BAND {
+                return true;
+            }
+            if !coherent(c) {
+                return false;
+            }
+            if !in_null(c) {
+                made.push(format!("{} ({}, {})", c.channel, c.band, c.phase));
+            }
+            in_null(c)
         })
         .collect();
     if outside.is_empty() {
+        if !made.is_empty() {
+            for c in p.candidates.iter_mut() {
+                if c.accepted == Some(true) && ids.iter().any(|id| id.id() == c.id) {
+                    c.confounded_with.push(format!(
+                        "the joint fit left a gap in {} that the nominal model did not have: \
+                         its nominal parameters traded that sensor's fit for this one's",
+                        made.join(", ")
+                    ));
+                }
+            }
+        }
         return false;
     }
     let mut chans: Vec<String> = outside
@@ -2321,6 +2354,12 @@ fn sensor_reach_check(p: &mut Part2, coherence: impl Fn(&Localisation, &[&str]) 
     p.effects.clear();
     p.status = "unexplained".into();
     true
+}
+
+/// Whether two gap-map cells are the same cell (channel, band, phase).
+#[cfg(feature = "calibrate")]
+fn same_cell(a: &Localisation, b: &Localisation) -> bool {
+    a.channel == b.channel && a.band == b.band && a.phase == b.phase
 }
 
 /// Runs the whole diagnosis of a case: where the gap lies, which effect causes it, how far it

@@ -1163,8 +1163,8 @@ fn a_sensor_effect_that_leaves_a_gap_in_another_sensor_is_withdrawn() {
     // The tone ring changes only omega_wheel: a gap left in ax_body lies in the plant.
     let mut p = part2(&["wheel_speed_quantization"], &["omega_wheel", "ax_body"]);
     // …unless the two residuals are unrelated.
-    assert!(!sensor_reach_check(&mut p.clone(), |_, _| 0.1));
-    assert!(sensor_reach_check(&mut p, |_, _| 0.9));
+    assert!(!sensor_reach_check(&mut p.clone(), |_, _| 0.1, |_| true));
+    assert!(sensor_reach_check(&mut p, |_, _| 0.9, |_| true));
     assert!(p.effects.is_empty());
     assert_eq!(p.status, "unexplained");
     assert_eq!(p.candidates[0].accepted, Some(false));
@@ -1175,13 +1175,41 @@ fn a_sensor_effect_that_leaves_a_gap_in_another_sensor_is_withdrawn() {
 
 #[cfg(feature = "calibrate")]
 #[test]
+fn a_gap_in_another_sensor_that_the_joint_fit_made_keeps_the_sensor_effect() {
+    // Seed-2065 c014: ax_body was clean in the nominal gap map; the tone ring's joint fit left
+    // it at 8x the noise, coherent with omega_wheel. That is the fit's trade, not a plant force.
+    let mut p = part2(&["wheel_speed_quantization"], &["omega_wheel", "ax_body"]);
+    let in_null = |c: &Localisation| c.channel != "ax_body";
+    assert!(!sensor_reach_check(&mut p, |_, _| 0.9, in_null));
+    assert_eq!(p.effects.len(), 1);
+    assert_eq!(p.candidates[0].accepted, Some(true));
+    assert!(
+        p.candidates[0]
+            .confounded_with
+            .iter()
+            .any(|m| m.contains("ax_body") && m.contains("nominal model did not have")),
+        "{:?}",
+        p.candidates[0].confounded_with
+    );
+    // The order and runaway criteria do not ask the nominal map.
+    let mut p = part2(&["wheel_speed_quantization"], &[]);
+    p.remaining = vec![Localisation {
+        band: "order_2x".into(),
+        band_hz: [1.6, 16.0],
+        ..cell("omega_wheel")
+    }];
+    assert!(sensor_reach_check(&mut p, |_, _| 0.0, |_| false));
+}
+
+#[cfg(feature = "calibrate")]
+#[test]
 fn a_sensor_effect_whose_gap_stays_in_its_own_sensor_is_kept() {
     let mut p = part2(&["wheel_speed_quantization"], &["omega_wheel"]);
-    assert!(!sensor_reach_check(&mut p, |_, _| 0.9));
+    assert!(!sensor_reach_check(&mut p, |_, _| 0.9, |_| true));
     assert_eq!(p.effects.len(), 1);
     // accel_lowpass reaches az_body and ax_body.
     let mut p = part2(&["accel_lowpass"], &["ax_body", "az_body"]);
-    assert!(!sensor_reach_check(&mut p, |_, _| 0.9));
+    assert!(!sensor_reach_check(&mut p, |_, _| 0.9, |_| true));
 }
 
 #[cfg(feature = "calibrate")]
@@ -1202,7 +1230,7 @@ fn a_sensor_effect_that_leaves_a_wheel_order_in_its_own_sensor_is_withdrawn() {
     ] {
         let mut p = part2(&[effect], &[]);
         p.remaining = vec![cell(ch), order(ch)];
-        assert!(sensor_reach_check(&mut p, |_, _| 0.0), "{effect}");
+        assert!(sensor_reach_check(&mut p, |_, _| 0.0, |_| true), "{effect}");
         assert_eq!(p.status, "unexplained");
         assert!(p.effects.is_empty());
         let c = &p.candidates[0];
@@ -1221,7 +1249,7 @@ fn a_sensor_effect_that_leaves_a_wheel_order_in_its_own_sensor_is_withdrawn() {
     // nothing is withdrawn.
     let mut p = part2(&["brake_lag", "wheel_speed_quantization"], &[]);
     p.remaining = vec![order("omega_wheel")];
-    assert!(!sensor_reach_check(&mut p, |_, _| 0.0));
+    assert!(!sensor_reach_check(&mut p, |_, _| 0.0, |_| true));
     assert_eq!(p.effects.len(), 2);
 }
 
@@ -1233,7 +1261,7 @@ fn a_plant_effect_among_the_accepted_keeps_the_sensor_effect() {
         &["brake_lag", "wheel_speed_quantization"],
         &["ax_body", "omega_wheel"],
     );
-    assert!(!sensor_reach_check(&mut p, |_, _| 0.9));
+    assert!(!sensor_reach_check(&mut p, |_, _| 0.9, |_| true));
     assert_eq!(p.effects.len(), 2);
 }
 
