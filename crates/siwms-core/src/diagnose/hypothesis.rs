@@ -164,6 +164,12 @@ fn heldout_consistent(e: &EffectEntry, h: &HypOptions) -> bool {
     (claim_own || claim_all) && own > 0.0 && all > -h.heldout_tol
 }
 
+/// Whether an effect makes the channels it visibly changes (`affected_channels`, those it
+/// changes by at least their noise) worse held out by more than `heldout_tol`.
+fn worsens_its_channels(e: &EffectEntry, h: &HypOptions) -> bool {
+    !e.affected_channels.is_empty() && e.heldout_shrink < -h.heldout_tol
+}
+
 /// ΔBIC of a fit (residual `r1`, laid out as `r0`) over the current model (`r0`), with a
 /// variance of its own for every run × channel segment: Σ_g (n_g/infl)·ln(e0_g/e1_g) −
 /// k·ln(n_eff), e_g the segment's residual energy, infl the residuals' effective-sample-size
@@ -1744,6 +1750,21 @@ pub(crate) fn test_effects(
                         "not named: fitted at the extreme of its physical range ({}), a form \
                          stretched to absorb a gap it does not describe",
                         extreme.join(", ")
+                    ));
+                    continue;
+                }
+                // The channels the effect visibly changes (by at least their noise) must not
+                // get worse held out: seed-2067 c002, a null, was given a damper of ratio
+                // 1.004 that removed 27 % of its signature channels' robust held-out error and
+                // added 28 % to ω and ax_body, where it acted. Among the 171 effects accepted
+                // on the blind seeds 2051–2067 no other has a shrink there below 0.047.
+                if worsens_its_channels(e, h) {
+                    let e = &mut tested[i].0;
+                    e.confounded_with.push(format!(
+                        "not named: it makes the channels it changes worse held out ({}: \
+                         shrink {:.3})",
+                        e.affected_channels.join(", "),
+                        e.heldout_shrink
                     ));
                     continue;
                 }
@@ -3471,6 +3492,19 @@ mod tests {
             confounded_with: vec![],
             discriminate: None,
         }
+    }
+
+    #[test]
+    fn an_effect_that_worsens_the_channels_it_changes_is_refused() {
+        let h = HypOptions::default();
+        let mut e = test_entry("damper_asymmetry", &[], &[]);
+        // No channel changed by the noise: the reported shrink is the signature's, not used.
+        assert!(!worsens_its_channels(&e, &h));
+        e.affected_channels = vec!["omega_wheel".into(), "ax_body".into()];
+        e.heldout_shrink = -0.28;
+        assert!(worsens_its_channels(&e, &h));
+        e.heldout_shrink = -0.01;
+        assert!(!worsens_its_channels(&e, &h));
     }
 
     #[test]
