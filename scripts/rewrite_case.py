@@ -24,6 +24,10 @@ REWRITE is one of
   irregular   non-uniform sampling: from a case sampled at 2 kHz (make-case with
               sample_rate_hz = 2000), keep samples at seeded steps of 1, 2 or 3 (probabilities
               1/4, 1/2, 1/4: periods 0.5-1.5 ms, 1 kHz on average), `sample_rate_hz = 1000`
+  heldcmd     T_brake_cmd logged as a held command: each sample the mean of the applied torque
+              over the interval that follows it, (u_k + u_k+1)/2, so that the applied torque is
+              that command held from one sample to the next (to first order); a linear replay
+              of it leads the applied torque by half a sample
 
 Only the Python standard library is used. DST_CASE is replaced if it exists.
 """
@@ -35,7 +39,7 @@ import shutil
 import sys
 
 REWRITES = ("nonoise", "required", "dec500", "classonly", "shortroad", "roadx0", "coarse",
-            "nosensors", "shuffle", "bom", "bias", "irregular")
+            "nosensors", "shuffle", "bom", "bias", "irregular", "heldcmd")
 BIAS = {"az_body": 0.05, "ax_body": 0.08, "az_axle": 0.1}
 
 
@@ -142,6 +146,11 @@ def main():
                     for r in body:
                         if r[j] != "":
                             r[j] = repr(float(r[j]) + b)
+        elif kind == "heldcmd" and "T_brake_cmd" in h:
+            j = h.index("T_brake_cmd")
+            u = [float(r[j]) for r in body]
+            for k, r in enumerate(body):
+                r[j] = "%.4f" % (0.5 * (u[k] + u[min(k + 1, len(u) - 1)]))
         elif kind == "irregular":
             keep_rows, k = [], 0
             while k < len(body):

@@ -287,7 +287,11 @@ fn identified_columns(j: &DMatrix<f64>, cols: &[usize]) -> usize {
 /// nothing. A brake lag (dead time + τ) shorter than one sample of `T_brake_cmd` is within the
 /// ambiguity of the command's reconstruction between samples (held or interpolated: half a
 /// sample either way, the replay floor's own shift): a null case of seed 2030 fitted
-/// 0.35 + 0.35 ms at 1 kHz and removed 17 % of the held-out residual of ω, ax and v.
+/// 0.35 + 0.35 ms at 1 kHz and removed 17 % of the held-out residual of ω, ax and v; the
+/// seed-2068 null c014 with its command logged held over each sample interval
+/// (`scripts/rewrite_case.py … heldcmd`) fitted 0.79 of a sample, and a rule at a quarter
+/// sample named it (held-out 0.36). The price: a true lag shorter than a sample is not named
+/// (seed-2068 c002, 0.37 ms of group delay, 6.3× on ω).
 fn resolvable(e: &EffectEntry) -> bool {
     none_or(e.evidence.get("delay_over_sample"), |r| *r >= 1.0)
 }
