@@ -126,6 +126,44 @@ fn map_column(text: &str, col: &str, f: impl Fn(f64) -> f64) -> String {
     out
 }
 
+/// The CSV text with column `col` logged as a command held over each sample interval: every
+/// sample the mean of its own and the next value, (u_k + u_k+1)/2 (the last one kept), so that
+/// the signal is, to first order, that column held from one sample to the next
+/// (`scripts/rewrite_case.py … heldcmd`).
+fn hold_column(text: &str, col: &str) -> String {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    let Some(j) = header.split(',').position(|c| c == col) else {
+        return text.to_string();
+    };
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let u: Vec<f64> = rows.iter().map(|r| r[j].parse().unwrap()).collect();
+    let mut out = format!("{header}\n");
+    for (k, r) in rows.iter().enumerate() {
+        let held = 0.5 * (u[k] + u[(k + 1).min(u.len() - 1)]);
+        let f: Vec<String> = r
+            .iter()
+            .enumerate()
+            .map(|(i, v)| if i == j { format!("{held}") } else { v.clone() })
+            .collect();
+        out.push_str(&f.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn a_held_column_is_the_mean_over_the_next_interval() {
+    let text = "t,T_brake_cmd,x\n0,0,1\n0.001,2,1\n0.002,6,1\n";
+    assert_eq!(
+        hold_column(text, "T_brake_cmd"),
+        "t,T_brake_cmd,x\n0,1,1\n0.001,4,1\n0.002,6,1\n"
+    );
+    assert_eq!(hold_column(text, "T_motor"), text);
+}
+
 /// The points of a road file's CSV text that `keep(x)`, and every `step`-th of them.
 fn thin_road(text: &str, keep: impl Fn(f64) -> bool, step: usize) -> String {
     let mut lines = text.lines();

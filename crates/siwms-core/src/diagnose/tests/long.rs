@@ -64,6 +64,31 @@ fn null_case_recovers_parameters_and_flags_nothing() {
 
 #[test]
 #[ignore = "long end-to-end diagnosis: bash scripts/test-long.sh"]
+fn a_null_case_whose_brake_command_is_logged_held_names_no_lag() {
+    // A campaign may log T_brake_cmd as the command held over each sample interval; the
+    // linear replay of it then leads the applied torque by half a sample. That is the
+    // logging's convention, not a caliper lag: a fitted lag shorter than a sample is not named
+    // (hypothesis::resolvable; seed-2068 null c014 rewritten so fitted 0.79 of a sample, this
+    // case 0.88). With that rule at a quarter of a sample this case is given a brake lag.
+    let (case, _) = with_run_csvs(&small_case_toml(""), |text| {
+        hold_column(text, "T_brake_cmd")
+    });
+    let d = diagnose(&case, &DiagnoseOptions::default()).unwrap();
+    print_report(&d.report);
+    assert!(d.report.effects.is_empty(), "{:?}", d.report.effects);
+    assert_eq!(d.report.status, "none", "{:?}", d.report.localisation);
+    for c in d.report.candidates.iter().filter(|c| c.id == "brake_lag") {
+        eprintln!(
+            "brake_lag {:?} {:?}",
+            c.params,
+            c.evidence.get("delay_over_sample")
+        );
+        assert_eq!(c.accepted, Some(false), "{c:?}");
+    }
+}
+
+#[test]
+#[ignore = "long end-to-end diagnosis: bash scripts/test-long.sh"]
 fn injected_accel_lowpass_is_localised_in_the_accelerations_at_high_bands() {
     let (case, _) = case_from(&small_case_toml(
         "accel_lowpass = { fc_hz = 25.0, zeta = 0.7 }",
