@@ -283,17 +283,27 @@ fn identified_columns(j: &DMatrix<f64>, cols: &[usize]) -> usize {
     norms.iter().filter(|n| **n > 1e-9 * top).count()
 }
 
+/// Shortest brake lag (dead time + τ of the library's form) that is named, in sample periods
+/// of `T_brake_cmd`.
+///
+/// The command's reconstruction between samples is uncertain by half a sample either way
+/// (logged held over the interval after each sample, or before it, or sampled from a
+/// continuous command and interpolated), and the library's first-order stage fits a pure
+/// delay with a d + τ up to about twice that delay. Measured on nulls: a case of seed 2030
+/// (its command continuous) fitted 0.35 + 0.35 ms at 1 kHz and removed 17 % of the held-out
+/// residual of ω, ax and v; the four nulls of seed 2068 and the tests' null case with their
+/// command logged held (`scripts/rewrite_case.py … heldcmd`) fitted 0.53, 0.79, 1.05 and 0.88
+/// of a sample, removing up to 44 % held out, and at one sample c011 (1.05) was given a brake
+/// lag. 1.5 keeps a margin above all of them. The price: a true lag that short is not named
+/// (seed-2068 c002, 0.37 ms of group delay, 6.3× on ω); a caliper's hydraulic lag is 10–50 ms.
+const MIN_LAG_SAMPLES: f64 = 1.5;
+
 /// Whether the fitted effect is larger than what the sampling of the data can tell from
-/// nothing. A brake lag (dead time + τ) shorter than one sample of `T_brake_cmd` is within the
-/// ambiguity of the command's reconstruction between samples (held or interpolated: half a
-/// sample either way, the replay floor's own shift): a null case of seed 2030 fitted
-/// 0.35 + 0.35 ms at 1 kHz and removed 17 % of the held-out residual of ω, ax and v; the
-/// seed-2068 null c014 with its command logged held over each sample interval
-/// (`scripts/rewrite_case.py … heldcmd`) fitted 0.79 of a sample, and a rule at a quarter
-/// sample named it (held-out 0.36). The price: a true lag shorter than a sample is not named
-/// (seed-2068 c002, 0.37 ms of group delay, 6.3× on ω).
+/// nothing: a brake lag of at least [`MIN_LAG_SAMPLES`].
 fn resolvable(e: &EffectEntry) -> bool {
-    none_or(e.evidence.get("delay_over_sample"), |r| *r >= 1.0)
+    none_or(e.evidence.get("delay_over_sample"), |r| {
+        *r >= MIN_LAG_SAMPLES
+    })
 }
 
 /// Whether `o` is None or satisfies `f` (Option::is_none_or needs Rust 1.82; MSRV 1.80).
@@ -3910,13 +3920,15 @@ mod tests {
     }
 
     #[test]
-    fn a_brake_lag_shorter_than_a_sample_is_not_resolvable() {
+    fn a_brake_lag_within_the_commands_reconstruction_is_not_resolvable() {
         let entry = |r: Option<f64>| match r {
             Some(r) => test_entry("brake_lag", &[], &[("delay_over_sample", r)]),
             None => test_entry("brake_lag", &[], &[]),
         };
         assert!(!resolvable(&entry(Some(0.7))));
-        assert!(resolvable(&entry(Some(1.4))));
+        // Seed-2068 null c011 with its command logged held fitted 1.05 samples.
+        assert!(!resolvable(&entry(Some(1.05))));
+        assert!(resolvable(&entry(Some(1.6))));
         // Effects without a delay are not concerned.
         assert!(resolvable(&entry(None)));
     }

@@ -67,9 +67,10 @@ fn null_case_recovers_parameters_and_flags_nothing() {
 fn a_null_case_whose_brake_command_is_logged_held_names_no_lag() {
     // A campaign may log T_brake_cmd as the command held over each sample interval; the
     // linear replay of it then leads the applied torque by half a sample. That is the
-    // logging's convention, not a caliper lag: a fitted lag shorter than a sample is not named
-    // (hypothesis::resolvable; seed-2068 null c014 rewritten so fitted 0.79 of a sample, this
-    // case 0.88). With that rule at a quarter of a sample this case is given a brake lag.
+    // logging's convention, not a caliper lag: a fitted lag shorter than
+    // hypothesis::MIN_LAG_SAMPLES is not named (seed-2068 nulls rewritten so fitted 0.53-1.05
+    // of a sample, this case 0.88). With that bar at a quarter sample this case is given a
+    // brake lag.
     let (case, _) = with_run_csvs(&small_case_toml(""), |text| {
         hold_column(text, "T_brake_cmd")
     });
