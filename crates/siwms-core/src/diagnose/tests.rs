@@ -131,27 +131,17 @@ fn map_column(text: &str, col: &str, f: impl Fn(f64) -> f64) -> String {
 /// the signal is, to first order, that column held from one sample to the next
 /// (`scripts/rewrite_case.py … heldcmd`).
 fn hold_column(text: &str, col: &str) -> String {
-    let mut lines = text.lines();
-    let header = lines.next().unwrap();
-    let Some(j) = header.split(',').position(|c| c == col) else {
-        return text.to_string();
-    };
-    let rows: Vec<Vec<String>> = lines
-        .map(|l| l.split(',').map(str::to_string).collect())
-        .collect();
-    let u: Vec<f64> = rows.iter().map(|r| r[j].parse().unwrap()).collect();
-    let mut out = format!("{header}\n");
-    for (k, r) in rows.iter().enumerate() {
-        let held = 0.5 * (u[k] + u[(k + 1).min(u.len() - 1)]);
-        let f: Vec<String> = r
-            .iter()
-            .enumerate()
-            .map(|(i, v)| if i == j { format!("{held}") } else { v.clone() })
-            .collect();
-        out.push_str(&f.join(","));
-        out.push('\n');
-    }
-    out
+    let u = std::cell::RefCell::new(Vec::new());
+    map_column(text, col, |x| {
+        u.borrow_mut().push(x);
+        x
+    });
+    let u = u.into_inner();
+    let k = std::cell::Cell::new(0);
+    map_column(text, col, |_| {
+        let i = k.replace(k.get() + 1);
+        0.5 * (u[i] + u[(i + 1).min(u.len() - 1)])
+    })
 }
 
 #[test]
