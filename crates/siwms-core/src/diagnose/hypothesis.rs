@@ -2084,16 +2084,17 @@ struct Loro {
     all: [f64; 2],
     /// Huber loss: [own before, own after, all before, all after].
     robust: [f64; 4],
-    /// Folds improved in the Huber loss: [own, all].
+    /// Active folds improved in the Huber loss: [own, all].
     folds_robust: [usize; 2],
-    /// Folds improved in squared error on all channels.
+    /// Active folds improved in squared error on all channels.
     folds_improved: usize,
-    /// Folds improved in squared error on the affected channels.
+    /// Active folds improved in squared error on the affected channels.
     folds_improved_own: usize,
     /// All-channel shrink of the fastest run (the extrapolation run).
     extrap: f64,
     /// Folds in which the held-out residual changed at all (an effect inert in a run, a
-    /// UEMF on a motor-off run, leaves that fold as it was).
+    /// UEMF on a motor-off run, leaves that fold as it was). Only these count as improved
+    /// or not: the acceptance asks for a majority of them, or all of them, improved.
     folds_active: usize,
     /// Folds in all.
     folds: usize,
@@ -2144,7 +2145,20 @@ impl Loro {
     /// Adds one held-out fold, its residual `before` and `after` the effect (rows outside the
     /// fold zeroed), on the `affected` channels and on all. Returns the fold's all-channel
     /// squared errors (before, after).
-    fn add_fold(&mut self, before: &RunResid, after: &RunResid, affected: &[usize]) -> (f64, f64) {
+    ///
+    /// An inactive fold (`active` false: the effect's parameters have next to no sensitivity
+    /// in it) adds its residuals to the sums but is not counted as improved or not: its
+    /// change is numerical. Counted, it could stand in for an active fold the effect makes
+    /// worse in "every active fold improved" ([`heldout_consistent`]): four brake lags accepted
+    /// on the blind seeds 2068–2069 reported more folds improved than active (seed-2069 c009:
+    /// `folds_improved_robust` 4 of `folds_active` 2).
+    fn add_fold(
+        &mut self,
+        before: &RunResid,
+        after: &RunResid,
+        affected: &[usize],
+        active: bool,
+    ) -> (f64, f64) {
         let (b1, a1) = (std::slice::from_ref(before), std::slice::from_ref(after));
         let (b_own, a_own) = (sse_channels(b1, affected), sse_channels(a1, affected));
         let (b_all, a_all) = (
@@ -2164,10 +2178,13 @@ impl Loro {
         for q in 0..4 {
             self.robust[q] += rb[q];
         }
-        self.folds_robust[0] += usize::from(rb[1] < rb[0]);
-        self.folds_robust[1] += usize::from(rb[3] < rb[2]);
-        self.folds_improved += usize::from(a_all < b_all);
-        self.folds_improved_own += usize::from(a_own < b_own);
+        if active {
+            self.folds_active += 1;
+            self.folds_robust[0] += usize::from(rb[1] < rb[0]);
+            self.folds_robust[1] += usize::from(rb[3] < rb[2]);
+            self.folds_improved += usize::from(a_all < b_all);
+            self.folds_improved_own += usize::from(a_own < b_own);
+        }
         self.folds += 1;
         let mut i = 0;
         for (c, n) in &before.1 {
@@ -2196,14 +2213,15 @@ impl Loro {
         after: &RunResid,
         affected: &[usize],
         mask: Option<Vec<bool>>,
+        active: bool,
     ) -> (f64, f64) {
         match mask {
             Some(m) => {
                 self.runaway_samples += m.iter().filter(|x| **x).count();
                 let (b, a) = (without_samples(before, &m), without_samples(after, &m));
-                self.add_fold(&b, &a, affected)
+                self.add_fold(&b, &a, affected, active)
             }
-            None => self.add_fold(before, after, affected),
+            None => self.add_fold(before, after, affected, active),
         }
     }
 
@@ -2526,11 +2544,9 @@ fn loro(
             .map(|c| jk.column(*c).norm_squared())
             .sum();
         let sens_all: f64 = probe_cols.iter().map(|c| j.column(*c).norm_squared()).sum();
-        if probe_cols.is_empty() || sens > 1e-3 * sens_all / folds.len() as f64 {
-            lo.folds_active += 1;
-        }
+        let active = probe_cols.is_empty() || sens > 1e-3 * sens_all / folds.len() as f64;
         let mask = fitter.runaway(k, &before, &after);
-        let (b_all, a_all) = lo.add_fold_masked(&before, &after, affected, mask);
+        let (b_all, a_all) = lo.add_fold_masked(&before, &after, affected, mask, active);
         if Some(k) == extrap_run {
             extrap_sums[0] += b_all;
             extrap_sums[1] += a_all;
@@ -3139,8 +3155,7 @@ impl PhaseGrid {
                 let before = masked(&r0[*k], &self.parity[a], keep);
                 let after = masked(after, &self.parity[a], keep);
                 let mask = runaway(*k, &before, &after);
-                let (b_all, a_all) = lo.add_fold_masked(&before, &after, affected, mask);
-                lo.folds_active += 1;
+                let (b_all, a_all) = lo.add_fold_masked(&before, &after, affected, mask, true);
                 if Some(*k) == extrap_run {
                     extrap_sums[0] += b_all;
                     extrap_sums[1] += a_all;
@@ -3208,11 +3223,13 @@ mod grid_tests {
             &(vec![1.5; 4], layout.clone()),
             &(vec![0.5; 4], layout.clone()),
             &[0],
+            true,
         );
         lo.add_fold(
             &(vec![1.5, 0.0, 1.5, 0.0], layout.clone()),
             &(vec![0.5, 0.0, 0.5, 0.0], layout),
             &[0],
+            true,
         );
         assert_eq!((lo.chan_n[0], lo.chan_scored[0]), (8, 6));
         let mut w = [0.0; 7];
@@ -3391,7 +3408,7 @@ road = { iso_class = "B" }
         );
         assert!(b.0[775] == 0.0 && a.0[1000 + 800] == 0.0 && a.0[1000 + 860] != 0.0);
         let mut lo = Loro::default();
-        lo.add_fold_masked(&before, &after, &[1, 2], Some(mask));
+        lo.add_fold_masked(&before, &after, &[1, 2], Some(mask), true);
         assert_eq!((lo.runaway_samples, lo.chan_scored[1]), (90, 910));
         assert!((lo.shrink_all()).abs() < 1e-12, "{}", lo.shrink_all());
         // A noise-sized difference is no runaway.
@@ -3506,6 +3523,53 @@ mod tests {
             confounded_with: vec![],
             discriminate: None,
         }
+    }
+
+    #[test]
+    fn only_active_folds_count_as_improved() {
+        // Four folds of one channel: two active folds improved (2 → 1), an active fold made
+        // worse (1 → 2), and an inactive fold improved by a numerical trace (1 → 0.999).
+        let layout: Layout = vec![(0, 1)];
+        let fold = |b: f64, a: f64| ((vec![b], layout.clone()), (vec![a], layout.clone()));
+        let mut lo = Loro::default();
+        let folds = [
+            (2.0, 1.0, true),
+            (2.0, 1.0, true),
+            (1.0, 2.0, true),
+            (1.0, 0.999, false),
+        ];
+        for (b, a, active) in folds {
+            let (rb, ra) = fold(b, a);
+            lo.add_fold(&rb, &ra, &[0], active);
+        }
+        assert_eq!((lo.folds, lo.folds_active), (4, 3));
+        assert_eq!(lo.folds_robust, [2, 2]);
+        assert_eq!((lo.folds_improved, lo.folds_improved_own), (2, 2));
+        // The inactive fold's residuals still enter the sums: 4 + 4 + 1 + 1 before,
+        // 1 + 1 + 4 + 0.998 after.
+        let shrink = 1.0 - 6.998001 / 10.0;
+        assert!(
+            (lo.shrink_all() - shrink).abs() < 1e-9,
+            "{}",
+            lo.shrink_all()
+        );
+        // So "every active fold improved" does not hold. Counted over all folds, three of four
+        // improved, and 3 ≥ 3 active folds would have passed.
+        let h = HypOptions::default();
+        let mut e = test_entry(
+            "susp_friction",
+            &[],
+            &[
+                ("heldout_shrink_robust", 0.3),
+                ("heldout_shrink_all_channels_robust", 0.3),
+                ("folds_improved_own_robust", lo.folds_robust[0] as f64),
+                ("folds_improved_robust", lo.folds_robust[1] as f64),
+                ("folds_active", lo.folds_active as f64),
+            ],
+        );
+        assert!(!heldout_consistent(&e, &h));
+        e.evidence.insert("folds_improved_own_robust".into(), 3.0);
+        assert!(heldout_consistent(&e, &h));
     }
 
     #[test]
