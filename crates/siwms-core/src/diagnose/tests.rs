@@ -104,7 +104,7 @@ fn with_run_csvs(file: &str, f: impl Fn(&str) -> String) -> (Case, Vec<(String, 
 }
 
 /// The CSV text with `f` applied to every numeric field of column `col`.
-fn map_column(text: &str, col: &str, f: impl Fn(f64) -> f64) -> String {
+fn map_column(text: &str, col: &str, mut f: impl FnMut(f64) -> f64) -> String {
     let mut lines = text.lines();
     let header = lines.next().unwrap();
     let Some(j) = header.split(',').position(|c| c == col) else {
@@ -131,16 +131,16 @@ fn map_column(text: &str, col: &str, f: impl Fn(f64) -> f64) -> String {
 /// the signal is, to first order, that column held from one sample to the next
 /// (`scripts/rewrite_case.py … heldcmd`).
 fn hold_column(text: &str, col: &str) -> String {
-    let u = std::cell::RefCell::new(Vec::new());
+    let mut u = Vec::new();
     map_column(text, col, |x| {
-        u.borrow_mut().push(x);
+        u.push(x);
         x
     });
-    let u = u.into_inner();
-    let k = std::cell::Cell::new(0);
+    let mut k = 0;
     map_column(text, col, |_| {
-        let i = k.replace(k.get() + 1);
-        0.5 * (u[i] + u[(i + 1).min(u.len() - 1)])
+        let held = 0.5 * (u[k] + u[(k + 1).min(u.len() - 1)]);
+        k += 1;
+        held
     })
 }
 
