@@ -179,11 +179,11 @@ pub struct DiagnoseOptions {
     /// where the plant responds strongly (a 2 % damping error is 16× the noise in the body
     /// band of a stiff sensor), and that is not an unmodelled effect.
     pub model_tol: f64,
-    /// Relative tolerance of the calibrated nominal parameters inside the replay floor: the
-    /// refined replay also takes each calibrated factor off by ± `param_tol` (signs fixed per
-    /// run and parameter). Near the friction peak the open-loop wheel turns a 0.3 % friction
-    /// error into a lock within one window; such a residual is the model's sensitivity, not
-    /// an unmodelled effect.
+    /// Relative tolerance of the calibrated nominal parameters inside the replay floor: one
+    /// replay per calibrated factor, off by `param_tol`, adds its difference from the nominal
+    /// replay to the floor ([`RunSeries::floor`]). Near the friction peak the open-loop wheel
+    /// turns a 0.3 % friction error into a lock within one window; such a residual is the
+    /// model's sensitivity, not an unmodelled effect.
     pub param_tol: f64,
     /// Test the effect library (part 2).
     pub test_effects: bool,
@@ -436,12 +436,17 @@ fn order_cells(
             ) else {
                 continue;
             };
-            let fl_e =
-                a.series.floor.get(c).and_then(|f| {
-                    orders::order_map(t, w, &unmasked(f), &ORDERS, ORDER_REL_BW).ok()
-                });
+            // The floor's energy by order, its components' summed.
+            let mut fl_e = [0.0; NO];
+            for f in a.series.floor.get(c).into_iter().flatten() {
+                if let Ok(o) = orders::order_map(t, w, &unmasked(f), &ORDERS, ORDER_REL_BW) {
+                    for (e, x) in fl_e.iter_mut().zip(&o) {
+                        *e += x.energy;
+                    }
+                }
+            }
             for k in 0..NO {
-                let en_r = s2 * nz[k].energy + fl_e.as_ref().map_or(0.0, |f| f[k].energy);
+                let en_r = s2 * nz[k].energy + fl_e[k];
                 e[k] += m[k].energy;
                 en[k] += en_r;
                 em[k] += mm[k].energy;
@@ -770,10 +775,12 @@ pub struct RunSeries {
     pub dt: f64,
     /// Window starts.
     pub window_starts: Vec<f64>,
-    /// Replay floor: refined replay (reset jitter, half step, twice the tyre elements, the
-    /// command half a sample late, the calibrated factors off by ± `param_tol`) minus the nominal replay,
-    /// through the sensor stage (empty when not computed).
-    pub floor: Vec<Vec<f64>>,
+    /// Replay floor by channel, in independent components whose energies add: the refined
+    /// replay (reset jitter, half step, twice the tyre elements, the command half a sample
+    /// late), then one replay per calibrated factor off by `param_tol`, each minus the nominal
+    /// replay through the sensor stage and compared as the residual is (empty when not
+    /// computed).
+    pub floor: Vec<Vec<Vec<f64>>>,
     /// Samples where the refined replay's wheel runs away from the nominal replay's
     /// ([`replay::wheel_runaway`]; empty when it does not, or when the floor is not computed):
     /// the order map leaves them out of residual, floor and measured signal.
@@ -1133,8 +1140,9 @@ pub(crate) fn analyse_run_with(
             )
         })
         .transpose()?;
-    let dt_m = median_dt(run.t());
-    let (floor, floor_mask): (Vec<Vec<f64>>, Vec<bool>) = match floors {
+    // The replays of the floor (the refined one, then one per calibrated factor off by its
+    // tolerance) and where any of their wheels runs away from the nominal one.
+    let (floor_sims, floor_mask): (Vec<replay::SimOutputs>, Vec<bool>) = match floors {
         None => (vec![], vec![]),
         Some(fl) => {
             let sv = fl.get("v_vehicle").map_or(0.0, |f| f.rms);
@@ -1149,43 +1157,50 @@ pub(crate) fn analyse_run_with(
             // it half a sample late (input-reconstruction floor; near the friction peak the
             // open-loop wheel amplifies even that).
             let shifted = shift_command(run, 0.5 * median_dt(run.t()));
-            // The calibrated parameters within their tolerance, signs from the run and the
-            // parameter (reproducible, and independent between parameters).
-            let tilted: Vec<(CalParam, f64)> = factors
-                .iter()
-                .enumerate()
-                .map(|(q, (p, f))| {
-                    let h = run.id.bytes().fold(0x9E37_79B9_u64 ^ q as u64, |h, b| {
-                        (h ^ b as u64).wrapping_mul(0x0100_0000_01B3)
-                    });
-                    let sign = if (h >> 17) & 1 == 0 { 1.0 } else { -1.0 };
-                    (*p, f * (1.0 + sign * opts.param_tol))
-                })
-                .collect();
-            let alt = replay::replay_with(&fine, &shifted, run_index, &tilted, effects, &o2)?;
-            let fl = OUTPUTS
-                .iter()
-                .enumerate()
-                .map(|(k, ch)| {
-                    let spec = case.sensor(ch);
-                    let a = sensors::apply_filter(&spec, dt_m, &alt.ch[k]);
-                    let b = sensors::apply_filter(&spec, dt_m, &sim.ch[k]);
-                    a.iter().zip(&b).map(|(x, y)| x - y).collect()
-                })
-                .collect();
-            // Where the refined wheel runs away from the nominal one, the replay itself is
-            // undetermined: its floor there is one draw of a lock that a half-sample shift
+            let mut sims = vec![replay::replay_with(
+                &fine, &shifted, run_index, factors, effects, &o2,
+            )?];
+            // The calibrated parameters within their tolerance, one at a time: their
+            // contributions' energies add up to the floor's expectation over independent
+            // errors. One joint draw of signs was that expectation's noisy estimate: it
+            // cancels or doubles (m_s and k_sus tilted alike or apart leave the body
+            // frequency as it is or move it twice), and two repeats of one stop, drawn apart,
+            // had z_susp floors 350× apart in the body band of their cruise (seed-2068 c017).
+            for q in 0..factors.len() {
+                let mut tilted = factors.to_vec();
+                tilted[q].1 *= 1.0 + opts.param_tol;
+                sims.push(replay::replay_with(
+                    &case.config,
+                    run,
+                    run_index,
+                    &tilted,
+                    effects,
+                    &opts.replay,
+                )?);
+            }
+            // Where a floor replay's wheel runs away from the nominal one, the replay itself
+            // is undetermined: its floor there is one draw of a lock that a half-sample shift
             // triggers or not (seed-2053 c002: two repeats of one stop, order-2 residual
             // energy 728 and 725, floors 94 and 8.5).
-            let mask = replay::wheel_runaway(
-                run.t(),
-                run.col("v_vehicle").expect("req"),
-                &alt.ch[1],
-                &sim.ch[1],
-                case.config.tire.r_t,
-            )
-            .unwrap_or_default();
-            (fl, mask)
+            let mut mask: Vec<bool> = Vec::new();
+            for alt in &sims {
+                let m = replay::wheel_runaway(
+                    run.t(),
+                    run.col("v_vehicle").expect("req"),
+                    &alt.ch[1],
+                    &sim.ch[1],
+                    case.config.tire.r_t,
+                )
+                .unwrap_or_default();
+                if mask.is_empty() {
+                    mask = m;
+                } else {
+                    for (a, b) in mask.iter_mut().zip(&m) {
+                        *a |= *b;
+                    }
+                }
+            }
+            (sims, mask)
         }
     };
     let t = run.t().to_vec();
@@ -1197,6 +1212,7 @@ pub(crate) fn analyse_run_with(
     let mut simf = Vec::new();
     let mut resid = Vec::new();
     let mut resid_alt = Vec::new();
+    let mut floor = Vec::new();
     let mut offset = BTreeMap::new();
     // Measured minus simulated (after the sensor stage) as compared: the offset-free channels
     // about their means (the offset, measured mean − replayed mean, is returned), the vertical
@@ -1253,6 +1269,22 @@ pub(crate) fn analyse_run_with(
             }
             _ => (None, None),
         };
+        if !floor_sims.is_empty() {
+            // The floor as the residual is compared (offset, road band, unsettled start): a
+            // calibrated factor off by its tolerance moves the static deflection by a
+            // millimetre, and that offset (or the refined tyre's start transient) band-passed
+            // over a short run outweighed the residual of a cruise phase by 10⁴ in one of two
+            // repeats of one stop and not in the other (seed-2068 c017).
+            floor.push(
+                floor_sims
+                    .iter()
+                    .map(|alt| {
+                        let mut b = s.clone();
+                        compare(ch, &sensed(ch, &alt.ch[k]), &mut b).0
+                    })
+                    .collect(),
+            );
+        }
         meas.push(m);
         simf.push(s);
         resid.push(r);
@@ -1862,11 +1894,19 @@ pub(crate) fn gap_of(
                 let rb = bandpass(r, a.series.dt, band.hz[0], band.hz[1]);
                 let mb = bandpass(&m_c, a.series.dt, band.hz[0], band.hz[1]);
                 let nb_ = bandpass(&unit, a.series.dt, band.hz[0], band.hz[1]);
-                let fb = a
-                    .series
-                    .floor
-                    .get(c)
-                    .map(|f| bandpass(f, a.series.dt, band.hz[0], band.hz[1]));
+                // The floor's power per sample in the band, its components' summed.
+                let fb = a.series.floor.get(c).map(|comps| {
+                    let mut p = vec![0.0; r.len()];
+                    for f in comps {
+                        for (q, v) in
+                            p.iter_mut()
+                                .zip(bandpass(f, a.series.dt, band.hz[0], band.hz[1]))
+                        {
+                            *q += v * v;
+                        }
+                    }
+                    p
+                });
                 for (i, v) in rb.iter().enumerate() {
                     let p = a.series.phase[i];
                     let k = (c * nb + b) * np + p;
@@ -1876,8 +1916,8 @@ pub(crate) fn gap_of(
                     e_res_run[kr] += v * v;
                     e_noise_run[kr] += nb_[i] * nb_[i];
                     if let Some(f) = &fb {
-                        e_floor[k] += f[i] * f[i];
-                        e_floor_run[kr] += f[i] * f[i];
+                        e_floor[k] += f[i];
+                        e_floor_run[kr] += f[i];
                     }
                     n_s[k] += 1;
                 }

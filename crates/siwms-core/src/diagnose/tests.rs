@@ -2256,6 +2256,101 @@ fn a_reset_the_replayed_wheel_runs_away_from_is_not_a_gap() {
     assert!(e > 10.0 * e_alt, "{e} against {e_alt}");
 }
 
+/// The design of seed-2068 c017: two repeats of a 41 km/h stop on dry cement (class C), a
+/// class-C cruise and a class-B coast-down, roads as `road_z` columns; noise, perturbed
+/// parameters and the damper asymmetry (2.5) as there.
+fn repeats_design_toml() -> String {
+    campaign_toml(
+        1887658833,
+        [1.021765, 0.946462, 0.972476, 1.014227],
+        [
+            0.006918, 0.052737, 0.020808, 0.015752, 11.8946, 6.3435e-5, 0.12089,
+        ],
+        "damper_asymmetry = { ratio = 2.502294549470681 }",
+        &[
+            (
+                "r0_b41_C_cement",
+                "abs_braking",
+                40.8,
+                "dry_cement",
+                "C",
+                195253451,
+                0,
+            ),
+            (
+                "r1_b41_C_cement",
+                "abs_braking",
+                40.8,
+                "dry_cement",
+                "C",
+                195253451,
+                1,
+            ),
+            (
+                "r2_c57_C",
+                "constant_speed",
+                56.6,
+                "dry_asphalt",
+                "C",
+                789934285,
+                0,
+            ),
+            (
+                "r3_d50_B",
+                "coast_down",
+                49.8,
+                "dry_asphalt",
+                "B",
+                1447174978,
+                0,
+            ),
+        ],
+        Some("road_z"),
+    )
+}
+
+/// Two repeats of one stop, their data apart by the sensor noise alone, see one gap map: every
+/// cell where either is 10× above its floor agrees within a factor 3 (the 1-ms phase below the
+/// ABS cut-off aside). The replay floor used to take the calibrated factors off by one joint
+/// draw of signs per run and was compared without the residual's offset and start: on seed-2068
+/// c017, z_susp's body band in the cruise was 0.0 and 185× its floor, its quasi-static band
+/// 0.1 and 4·10⁵×, and 52 cells split so; the floor's parameter components are now one replay
+/// per factor, their energies added, and each is compared as the residual is.
+#[test]
+fn two_repeats_of_one_stop_see_the_same_gap_map() {
+    let (case, _) = case_from(&repeats_design_toml());
+    let opts = DiagnoseOptions {
+        test_effects: false,
+        ..Default::default()
+    };
+    let d = diagnose(&case, &opts).unwrap();
+    let split: Vec<String> = d
+        .report
+        .gap_map
+        .iter()
+        .filter(|c| c.phase != "below_cutoff")
+        .filter_map(|c| {
+            let a = *c.by_run.get("r0_b41_C_cement")?;
+            let b = *c.by_run.get("r1_b41_C_cement")?;
+            (a.max(b) > 10.0 && a.min(b) < a.max(b) / 3.0)
+                .then(|| format!("{} {} {}: {a:.1} {b:.1}", c.channel, c.band, c.phase))
+        })
+        .collect();
+    assert!(split.is_empty(), "{split:#?}");
+    // The cells this was seen in are above the noise in both (a gap the damper leaves).
+    let body = |ch: &str, ph: &str| {
+        let c = d
+            .report
+            .gap_map
+            .iter()
+            .find(|c| c.channel == ch && c.band == "body" && c.phase == ph)
+            .expect("cell");
+        (c.by_run["r0_b41_C_cement"], c.by_run["r1_b41_C_cement"])
+    };
+    let (a, b) = body("az_body", "abs_low_speed");
+    assert!(a > 10.0 && b > 10.0, "{a} {b}");
+}
+
 /// The window grid: restarted at the brake onset; shifted by ½, the first reset after each
 /// restart comes half a window early.
 #[test]
