@@ -1932,12 +1932,15 @@ fn diluted_ripple_design_toml(effects: &str) -> String {
 }
 
 /// A brake-torque ripple (6.5 % at order 2, 79× the noise) that the stops show at 35–53× their
-/// order floors, pooled by energy to 4.7×: the cruise and the motor-on stop have floors that
-/// carry the order about as large as their residuals (ratio 1.2 and 1.1) and dominate the sum.
-/// The order map's weighted pooling (the gap map's: each run by its own floor, repeats first
-/// averaged, the top condition left out) holds it at about 20×, and the case is
+/// order floors, pooled by energy to 4.7×: the cruise and the motor-on stop had floors that
+/// carried the order about as large as their residuals (ratio 1.2 and 1.1) and dominated the
+/// sum. The order map's weighted pooling (the gap map's: each run by its own floor, repeats
+/// first averaged, the top condition left out) holds it at about 20×, and the case is
 /// `unexplained` with that cell, where it was `none` in part 1 and the full diagnosis named a
-/// tone ring (seed-2059 c005). The same design without the ripple is `none`.
+/// tone ring (seed-2059 c005). The same design without the ripple is `none`. Since the floor's
+/// factors are one replay each (`b074213`) the motor-on stop's floor no longer carries the
+/// order (32× against 1.1×) and the energy pooling finds it too (31×): the weighted pooling's
+/// case rests on the unit tests of `pooled_ratios` and on the gap map's diluted-floor test.
 #[test]
 fn an_order_gap_diluted_by_the_floors_of_other_runs_counts_by_the_weighted_pooling() {
     let opts = DiagnoseOptions {
@@ -1961,7 +1964,6 @@ fn an_order_gap_diluted_by_the_floors_of_other_runs_counts_by_the_weighted_pooli
         .find(|o| o.channel == "omega_wheel" && o.order == 2.0)
         .unwrap();
     eprintln!("{o:?}");
-    assert!(o.ratio_to_noise < opts.sig_ratio, "not diluted: {o:?}");
     assert!(o.ratio_weighted > opts.sig_ratio && o.significant, "{o:?}");
     assert_eq!(d.report.status, "unexplained");
     assert!(d
@@ -2019,7 +2021,10 @@ fn an_order_gap_diluted_by_the_floors_of_other_runs_counts_by_the_weighted_pooli
 /// design of seed-2054 c009, six runs with their roads measured in time: at low speed in
 /// r4, 220–480× the floor in ω's bearing band and orders): that run's broadband energy fills
 /// every order band, but it is one run — without it the order sits at the noise — so no order
-/// cell is significant and the case is `none`.
+/// cell is significant and the case is `none`. Since the floor's factors are one replay each
+/// (`b074213`), one of them runs away where r4's replay does, and the floor mask (the union of
+/// the floor replays' runaways) takes those samples out: r4's ω order 2 went from 61× to 0.8×
+/// its floor, 347 samples masked where none were.
 #[test]
 fn a_gap_of_one_run_alone_is_not_an_order_gap() {
     let toml = campaign_toml(
@@ -2104,18 +2109,14 @@ fn a_gap_of_one_run_alone_is_not_an_order_gap() {
     }
     assert_eq!(d.report.status, "none", "{:?}", d.report.localisation);
     assert!(d.report.order_map.iter().all(|o| !o.significant));
-    let worst = d
-        .report
-        .order_map
-        .iter()
-        .max_by(|a, b| a.ratio_to_noise.total_cmp(&b.ratio_to_noise))
-        .unwrap();
-    assert_eq!(worst.channel, "omega_wheel");
-    assert!(
-        worst.by_run["r4_b43_C_dry"] > 10.0 * opts.sig_ratio,
-        "{worst:?}"
-    );
-    assert!(worst.ratio_without_top_run < 4.0, "{worst:?}");
+    // Without its top run no order cell is above 4× its floor.
+    for o in &d.report.order_map {
+        assert!(o.ratio_without_top_run < 4.0, "{o:?}");
+    }
+    // r4's departure is masked.
+    let r4 = d.series.iter().find(|s| s.id == "r4_b43_C_dry").unwrap();
+    let masked = r4.floor_mask.iter().filter(|x| **x).count();
+    assert!(masked > 100, "{masked} samples masked");
 }
 
 /// The floor's runaway mask ([`replay::wheel_runaway`]): a refined wheel that departs from the
