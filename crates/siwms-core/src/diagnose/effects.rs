@@ -534,7 +534,7 @@ impl EffectId {
             BearingClearance => "radial contact with clearance c and load–deflection exponent n: force k_bear·δ_0·(pen(|δ|)/pen(δ_0))^n on the smoothed penetration pen = max(|δ| − c, 0), keeping the static load at the nominal deflection δ_0",
             StaticEccentricity => "rotating force m_e·ω² at the wheel angle + a per-run phase",
             RoadEnveloping => "zero-phase exponential smoothing of the measured road over a length ℓ",
-            WheelSpeedQuantization => "mean of ω over one tooth period 2π/(N ω), reported with a latency",
+            WheelSpeedQuantization => "mean of ω over one tooth period T = 2π/(N ω), reported with a latency and held between edges (expected over the ring phase: a triangle of base 2T)",
             AccelLowpass => "first-order low-pass at f_c on az_body and ax_body",
             Uemf => "stroke-resolved UEMF: one phase at a time pulls the rotor along its axis with 2 k_u |T_motor| cos²β (Eq. 8 gap law), phase per run",
         }
@@ -1025,34 +1025,68 @@ pub fn lowpass(t: &[f64], x: &[f64], fc: f64) -> Vec<f64> {
     out
 }
 
-/// Tone-ring wheel speed of the library: the mean of ω over the last tooth period
-/// T = 2π/(teeth·|ω|) ending `latency` s before each sample (trapezoid integral of ω, i.e. the
-/// angle travelled over the period divided by the period).
+/// Tone-ring wheel speed of the library: the expected reading of a tooth-period measurement
+/// held between edges. Each edge publishes the mean of ω over the tooth period
+/// T = 2π/(teeth·|ω|) it closes, `latency` s later, and the reading is held until the next
+/// edge, so at a sample the value is 0 to T old (uniformly, the ring's phase being unknown):
+/// the expectation is the boxcar mean over one period averaged over that age, a triangular
+/// window of base 2T centred T + `latency` before the sample,
+/// (Θ(t_e) − 2Θ(t_e − T) + Θ(t_e − 2T))/T² with t_e = t − `latency` and Θ the integral of the
+/// angle θ = ∫ω dt (trapezoids). The staircase about that expectation is left to the noise.
+/// (Before, the boxcar alone, without the hold: its delay was T/2 short, and the fits made it
+/// up with a period twice too long, fitting 54 teeth for 111 and 10.5 for 25 on seed 2070.)
 pub fn tone_ring(t: &[f64], w: &[f64], teeth: f64, latency: f64) -> Vec<f64> {
     let n = t.len();
-    // Cumulative angle.
+    // Cumulative angle and its integral.
     let mut th = vec![0.0; n];
+    let mut big = vec![0.0; n];
     for i in 1..n {
-        th[i] = th[i - 1] + 0.5 * (w[i] + w[i - 1]) * (t[i] - t[i - 1]);
+        let dt = t[i] - t[i - 1];
+        th[i] = th[i - 1] + 0.5 * (w[i] + w[i - 1]) * dt;
+        big[i] = big[i - 1] + 0.5 * (th[i] + th[i - 1]) * dt;
     }
     let pitch = core::f64::consts::TAU / teeth.max(1.0);
-    let mut h1 = 0usize;
-    let mut h2 = 0usize;
+    let (mut h1, mut h2, mut h3, mut h4, mut h5) = (0usize, 0usize, 0usize, 0usize, 0usize);
     (0..n)
         .map(|i| {
-            let te = t[i] - latency;
-            let the = super::signal::interp(t, &th, te.max(t[0]), &mut h1);
-            let wi = super::signal::interp(t, w, te.max(t[0]), &mut h2).abs();
-            let period = (pitch / wi.max(1e-3)).min(0.2);
-            let ts = te - period;
-            if ts <= t[0] {
-                return super::signal::interp(t, w, te.max(t[0]), &mut h2.clone());
+            let te = (t[i] - latency).max(t[0]);
+            // The period at the window's centre (one period before t_e).
+            let w_e = super::signal::interp(t, w, te, &mut h2).abs();
+            let t_c = (te - (pitch / w_e.max(1e-3)).min(0.1)).max(t[0]);
+            let w_c = super::signal::interp(t, w, t_c, &mut h5).abs();
+            let period = (pitch / w_c.max(1e-3)).min(0.1);
+            if te - 2.0 * period <= t[0] {
+                return super::signal::interp(t, w, te, &mut h2.clone());
             }
-            let mut h3 = 0usize;
-            let ths = super::signal::interp(t, &th, ts, &mut h3);
-            (the - ths) / period
+            let b0 = integral_at(t, &th, &big, te, &mut h1);
+            let b1 = integral_at(t, &th, &big, te - period, &mut h3);
+            let b2 = integral_at(t, &th, &big, te - 2.0 * period, &mut h4);
+            (b0 - 2.0 * b1 + b2) / (period * period)
         })
         .collect()
+}
+
+/// Θ(`x`), the integral of the linear interpolant of θ sampled at `t` (`big` its values at the
+/// samples): exact between samples, where linear interpolation of Θ would not be, and the
+/// second difference of [`tone_ring`] divides its error by T².
+fn integral_at(t: &[f64], th: &[f64], big: &[f64], x: f64, hint: &mut usize) -> f64 {
+    let n = t.len();
+    if x <= t[0] {
+        return big[0];
+    }
+    if x >= t[n - 1] {
+        return big[n - 1] + th[n - 1] * (x - t[n - 1]);
+    }
+    let mut k = (*hint).min(n - 2);
+    while k > 0 && t[k] > x {
+        k -= 1;
+    }
+    while k + 2 < n && t[k + 1] <= x {
+        k += 1;
+    }
+    *hint = k;
+    let (h, s) = (t[k + 1] - t[k], x - t[k]);
+    big[k] + th[k] * s + 0.5 * (th[k + 1] - th[k]) / h.max(1e-300) * s * s
 }
 
 /// Second-moment match of the library's smoothing to a base length: a cos² window of total
@@ -1562,12 +1596,62 @@ mod tests {
         let w = vec![40.0; 2000];
         let y = tone_ring(&t, &w, 48.0, 0.0);
         assert!((y[1000] - 40.0).abs() < 1e-9);
-        // Ramp ω = 20 + 10 t: the mean over the period ending at t − L is ω(t − L − T/2).
+        // Ramp ω = 20 + 10 t: the period's mean, held for a uniform age in [0, T), reads on
+        // average ω(t − L − T) (the triangle's centre).
         let w: Vec<f64> = t.iter().map(|x| 20.0 + 10.0 * x).collect();
         let y = tone_ring(&t, &w, 48.0, 0.002);
         let period = core::f64::consts::TAU / 48.0 / w[998];
-        let expect = 20.0 + 10.0 * (1.0 - 0.002 - 0.5 * period);
+        let expect = 20.0 + 10.0 * (1.0 - 0.002 - period);
         assert!((y[1000] - expect).abs() < 2e-3, "{} {expect}", y[1000]);
+    }
+
+    /// The library's reading is the truth's tone ring averaged over the ring's phase: 64 phases
+    /// of the truth sensor (its edges shifted by k/64 of a pitch) on a decelerating wheel
+    /// average to the library's reading within 5 % of the change of speed over one period
+    /// (at 10 rad/s the period changes by a quarter within the window, the library takes it
+    /// constant), and the boxcar without the hold is off by about half that change.
+    #[test]
+    fn tone_ring_is_the_truth_sensor_averaged_over_the_ring_phase() {
+        use crate::diagnose::truth::effects::{ToneRing, WheelSpeedQuantization};
+        let dt = 1e-4;
+        let t: Vec<f64> = (0..6000).map(|i| i as f64 * dt).collect();
+        // ω = 40 − 60 t (rad/s): a braking wheel.
+        let w: Vec<f64> = t.iter().map(|x| 40.0 - 60.0 * x).collect();
+        let p = WheelSpeedQuantization {
+            teeth: 30,
+            latency_s: 0.003,
+        };
+        let pitch = core::f64::consts::TAU / 30.0;
+        let k = 64;
+        let mut mean = vec![0.0; t.len()];
+        for j in 0..k {
+            let mut ring = ToneRing::new(&p);
+            let mut th = j as f64 / k as f64 * pitch;
+            for (i, ti) in t.iter().enumerate() {
+                if i > 0 {
+                    th += 0.5 * (w[i] + w[i - 1]) * dt;
+                }
+                mean[i] += ring.step(*ti, th, w[i]) / k as f64;
+            }
+        }
+        let y = tone_ring(&t, &w, 30.0, 0.003);
+        for i in [3000, 4000, 5000] {
+            let change = 60.0 * pitch / w[i].abs();
+            assert!(
+                (mean[i] - y[i]).abs() < 0.05 * change,
+                "{i}: {} {}",
+                mean[i],
+                y[i]
+            );
+            // The boxcar ending at t − L reads ω(t − L − T/2) on this ramp.
+            let boxcar = 40.0 - 60.0 * (t[i] - 0.003 - 0.5 * pitch / w[i].abs());
+            assert!(
+                (mean[i] - boxcar).abs() > 0.4 * change,
+                "{i}: {} {} {boxcar} {change}",
+                mean[i],
+                y[i]
+            );
+        }
     }
 
     #[test]
