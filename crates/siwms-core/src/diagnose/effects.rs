@@ -1046,15 +1046,14 @@ pub fn tone_ring(t: &[f64], w: &[f64], teeth: f64, latency: f64) -> Vec<f64> {
         big[i] = big[i - 1] + 0.5 * (th[i] + th[i - 1]) * dt;
     }
     let pitch = core::f64::consts::TAU / teeth.max(1.0);
+    let period_at = |w: f64| (pitch / w.abs().max(1e-3)).min(0.1);
     let (mut h1, mut h2, mut h3, mut h4, mut h5) = (0usize, 0usize, 0usize, 0usize, 0usize);
     (0..n)
         .map(|i| {
             let te = (t[i] - latency).max(t[0]);
             // The period at the window's centre (one period before t_e).
-            let w_e = super::signal::interp(t, w, te, &mut h2).abs();
-            let t_c = (te - (pitch / w_e.max(1e-3)).min(0.1)).max(t[0]);
-            let w_c = super::signal::interp(t, w, t_c, &mut h5).abs();
-            let period = (pitch / w_c.max(1e-3)).min(0.1);
+            let t_c = (te - period_at(super::signal::interp(t, w, te, &mut h2))).max(t[0]);
+            let period = period_at(super::signal::interp(t, w, t_c, &mut h5));
             if te - 2.0 * period <= t[0] {
                 return super::signal::interp(t, w, te, &mut h2.clone());
             }
@@ -1077,14 +1076,7 @@ fn integral_at(t: &[f64], th: &[f64], big: &[f64], x: f64, hint: &mut usize) -> 
     if x >= t[n - 1] {
         return big[n - 1] + th[n - 1] * (x - t[n - 1]);
     }
-    let mut k = (*hint).min(n - 2);
-    while k > 0 && t[k] > x {
-        k -= 1;
-    }
-    while k + 2 < n && t[k + 1] <= x {
-        k += 1;
-    }
-    *hint = k;
+    let k = super::signal::bracket(t, x, hint);
     let (h, s) = (t[k + 1] - t[k], x - t[k]);
     big[k] + th[k] * s + 0.5 * (th[k + 1] - th[k]) / h.max(1e-300) * s * s
 }

@@ -1182,21 +1182,16 @@ pub(crate) fn analyse_run_with(
             // is undetermined: its floor there is one draw of a lock that a half-sample shift
             // triggers or not (seed-2053 c002: two repeats of one stop, order-2 residual
             // energy 728 and 725, floors 94 and 8.5).
+            let v_m = run.col("v_vehicle").expect("req");
             let mut mask: Vec<bool> = Vec::new();
-            for alt in &sims {
-                let m = replay::wheel_runaway(
-                    run.t(),
-                    run.col("v_vehicle").expect("req"),
-                    &alt.ch[1],
-                    &sim.ch[1],
-                    case.config.tire.r_t,
-                )
-                .unwrap_or_default();
+            for m in sims.iter().filter_map(|alt| {
+                replay::wheel_runaway(run.t(), v_m, &alt.ch[1], &sim.ch[1], case.config.tire.r_t)
+            }) {
                 if mask.is_empty() {
                     mask = m;
                 } else {
                     for (a, b) in mask.iter_mut().zip(&m) {
-                        *a |= *b;
+                        *a |= b;
                     }
                 }
             }

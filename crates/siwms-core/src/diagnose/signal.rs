@@ -398,6 +398,16 @@ pub fn interp(t: &[f64], x: &[f64], tq: f64, hint: &mut usize) -> f64 {
     if tq >= t[n - 1] {
         return x[n - 1];
     }
+    let i = bracket(t, tq, hint);
+    let u = (tq - t[i]) / (t[i + 1] - t[i]);
+    x[i] + u * (x[i + 1] - x[i])
+}
+
+/// The interval `i` with t[i] ≤ `tq` < t[i + 1] (clamped to the first and last), searched from
+/// `hint` and left there (sequential queries cost O(1) each); `t` increasing, at least two
+/// samples.
+pub fn bracket(t: &[f64], tq: f64, hint: &mut usize) -> usize {
+    let n = t.len();
     let mut i = (*hint).min(n - 2);
     while i > 0 && t[i] > tq {
         i -= 1;
@@ -406,8 +416,7 @@ pub fn interp(t: &[f64], x: &[f64], tq: f64, hint: &mut usize) -> f64 {
         i += 1;
     }
     *hint = i;
-    let u = (tq - t[i]) / (t[i + 1] - t[i]);
-    x[i] + u * (x[i + 1] - x[i])
+    i
 }
 
 #[cfg(test)]

@@ -2339,16 +2339,13 @@ fn two_repeats_of_one_stop_see_the_same_gap_map() {
         .collect();
     assert!(split.is_empty(), "{split:#?}");
     // The cells this was seen in are above the noise in both (a gap the damper leaves).
-    let body = |ch: &str, ph: &str| {
-        let c = d
-            .report
-            .gap_map
-            .iter()
-            .find(|c| c.channel == ch && c.band == "body" && c.phase == ph)
-            .expect("cell");
-        (c.by_run["r0_b41_C_cement"], c.by_run["r1_b41_C_cement"])
-    };
-    let (a, b) = body("az_body", "abs_low_speed");
+    let c = d
+        .report
+        .gap_map
+        .iter()
+        .find(|c| c.channel == "az_body" && c.band == "body" && c.phase == "abs_low_speed")
+        .expect("cell");
+    let (a, b) = (c.by_run["r0_b41_C_cement"], c.by_run["r1_b41_C_cement"]);
     assert!(a > 10.0 && b > 10.0, "{a} {b}");
 }
 
